@@ -122,7 +122,7 @@ BENCHMARK(BM_CompensatorUpdate);
 void BM_WholeModelTick(benchmark::State& state) {
   const auto& cfg = rig().cfg;
   const model::StewartKinematics kin(rig().geometry);
-  core::DockingModel dm(validation::modelParams(cfg), kin);
+  core::DockingModel dm(config::dockingModelParams(cfg), kin);
   model::BodyState a, p;
   config::initialStates(cfg, a, p);
   dm.reset(0.0, a, p);

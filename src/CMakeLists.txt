@@ -1,6 +1,8 @@
 add_subdirectory(model)
 add_subdirectory(config)
 add_subdirectory(core)
+add_subdirectory(rig)
+add_subdirectory(sim)
 add_subdirectory(validation)
 add_subdirectory(io)
 add_subdirectory(vrig)

@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 
 PKGS=(
   build-essential cmake ninja-build pkg-config git
-  libeigen3-dev
+  libeigen3-dev nlohmann-json3-dev
   libsundials-dev
   libyaml-cpp-dev
   liburdfdom-dev liburdfdom-headers-dev

@@ -11,9 +11,11 @@
 #include "dockhil/config/rig_config.h"
 #include "dockhil/exec/command_auth.h"
 #include "dockhil/exec/executive.h"
+#include "dockhil/exec/loop_timing.h"
 #include "dockhil/exec/realtime.h"
 #include "dockhil/telemetry/publisher.h"
 #include "dockhil/telemetry/spsc_ring.h"
+#include "dockhil/validation/analysis.h"
 
 namespace lcm {
 class LCM;
@@ -33,8 +35,8 @@ class DaemonSink final : public exec::TelemetrySink {
   ~DaemonSink() override;
   void start();
   void stop();
-  void onTick(const exec::TickRecord& r) noexcept override;
-  void onEvent(const exec::EventRecord& e) noexcept override;
+  void onTick(const telemetry::TelemetrySample& r) noexcept override;
+  void onEvent(const telemetry::TelemetryEvent& e) noexcept override;
 
   /// The run summary as JSON (states, fault, contact metrics, loop figures, counters).
   /// io: CAN-in to CAN-out latency (free clock only; empty otherwise).
@@ -51,12 +53,11 @@ class DaemonSink final : public exec::TelemetrySink {
   config::RigConfig cfg_;
   model::StewartGeometry geometry_;
   std::unique_ptr<telemetry::Publisher> publisher_;
-  telemetry::SpscRing<exec::EventRecord> log_;
+  telemetry::SpscRing<telemetry::TelemetryEvent> log_;
   std::thread printer_;
   std::atomic<bool> stop_{false};
   std::vector<double> force_N_, velocity_mps_;
   double run_t0_ = -1.0;
-  std::int64_t t0_us_ = 0;
 };
 
 /// Receives dockhil_lcm::command_t on executive.commands.channel, verifies the HMAC with the key

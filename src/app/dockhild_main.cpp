@@ -23,11 +23,11 @@
 #include "daemon_support.h"
 #include "dockhil/config/rig_config.h"
 #include "dockhil/exec/executive.h"
+#include "dockhil/exec/loop_runner.h"
 #include "dockhil/exec/loop_timing.h"
 #include "dockhil/exec/realtime.h"
 #include "dockhil/hil/can_rig.h"
 #include "dockhil/io/can_port.h"
-#include "dockhil/validation/analysis.h"
 
 namespace {
 
@@ -123,14 +123,36 @@ void startHelpers(dockhil::app::DaemonSink& sink, dockhil::app::CommandListener&
   pthread_sigmask(SIG_SETMASK, &old, nullptr);
 }
 
+/// CAN-in to CAN-out latency (free clock only): from the kernel receive time of the F/T sample a
+/// tick used to the end of that tick (its RPDOs and SYNC handed to the kernel), both
+/// CLOCK_REALTIME. Real-time safe.
+class IoLatencyProbe final : public dockhil::exec::TickObserver {
+ public:
+  explicit IoLatencyProbe(const dockhil::hil::CanRig& rig) : rig_(rig) {}
+  void afterTick(const dockhil::exec::Executive& /*ex*/) noexcept override {
+    if (rig_.lockstep()) return;
+    const dockhil::io::FtReading r = rig_.sensor().latest();
+    if (!r.fresh || r.timestamp_ns <= 0) return;
+    timespec now{};
+    clock_gettime(CLOCK_REALTIME, &now);
+    const std::int64_t now_ns = static_cast<std::int64_t>(now.tv_sec) * 1000000000 + now.tv_nsec;
+    hist_.record(static_cast<double>(now_ns - r.timestamp_ns) * 1e-3);
+  }
+  [[nodiscard]] const dockhil::exec::DurationHistogram& histogram() const { return hist_; }
+
+ private:
+  const dockhil::hil::CanRig& rig_;
+  dockhil::exec::DurationHistogram hist_;
+};
+
 int run(const Options& o) {
   using namespace dockhil;
-  app::LoadedRig rig = app::loadRig(o.config, o.overrides);
-  const config::RigConfig& cfg = rig.cfg;
+  app::LoadedRig loaded = app::loadRig(o.config, o.overrides);
+  const config::RigConfig& cfg = loaded.cfg;
   if (!cfg.can.present) throw config::ConfigError(o.config + ": no can: section (the daemon needs its buses)");
   if (!cfg.executive.present) throw config::ConfigError(o.config + ": no executive: section");
-  const model::StewartGeometry& geometry = rig.geometry;
-  const model::StewartKinematics& kin = *rig.kin;
+  const model::StewartGeometry& geometry = loaded.geometry;
+  const model::StewartKinematics& kin = *loaded.kin;
   if (!cfg.executive.commands.key_file.empty()) {  // refuse a bad key before touching the buses
     try {
       (void)exec::loadCommandKey(cfg.executive.commands.key_file);
@@ -139,16 +161,15 @@ int run(const Options& o) {
     }
   }
   app::Buses buses = app::openBuses(cfg);
-  std::vector<io::CanPort*>& ports = buses.ports;
-  std::vector<io::SocketCanPort*>& raw = buses.raw;
-  hil::SocketWaiter waiter(raw);
+  hil::SocketWaiter waiter(buses.raw);
   hil::CanRigOptions lo;
   lo.connect_timeout_s = o.connect_timeout_s;
-  hil::CanLink link(cfg.can, ports, waiter, lo);
+  hil::CanRig rig(cfg.can, buses.ports, waiter, lo);
 
   app::DaemonSink sink(cfg, geometry);
-  exec::Executive ex(cfg, kin, link, &sink);
+  exec::Executive ex(cfg, kin, rig, &sink);
   app::CommandListener commands(cfg, ex, sink);
+  IoLatencyProbe io_probe(rig);
 
   startHelpers(sink, commands);
   exec::RealtimeReport rt;
@@ -169,83 +190,40 @@ int run(const Options& o) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  const bool lockstep = link.lockstep();
+  const bool lockstep = rig.lockstep();
   if (!o.quiet)
     std::printf("dockhild: %zu buses, %.0f Hz, clock %s%s\n", cfg.can.buses.size(), cfg.rate_hz,
                 lockstep ? "lockstep (paced by the virtual rig's acknowledgements)" : "free (absolute deadlines)",
                 cfg.executive.telemetry.url.empty() ? ", no telemetry" : "");
   std::fflush(stdout);
 
-  int exit_code = kExitDone;
-  if (lockstep && !link.connect()) {
-    std::fprintf(stderr, "dockhild: %s\n", link.failure().c_str());
+  try {
+    rig.configure();
+  } catch (const rig::RigError& e) {
+    std::fprintf(stderr, "dockhild: %s\n", e.what());
     sink.stop();
     commands.stop();
     return kExitLinkLost;
   }
 
-  exec::LoopClock clock(cfg.period_s);
-  exec::DurationHistogram io_latency;
-  exec::LoopFigures figures;
-  double fault_since = -1.0;
-  int frames = 0;
-  clock.start();
-  for (;;) {
-    if (!lockstep) clock.waitNext();
-    const double t0 = exec::LoopClock::now();
-    const std::uint64_t syncs = link.master().syncCount();
-    ex.tick(frames);
-    clock.recordCompute((exec::LoopClock::now() - t0) * 1e6);
-    if (!lockstep) {
-      // CAN-in to CAN-out: kernel receive time of the F/T sample this tick used to the moment
-      // its RPDOs and SYNC were handed to the kernel (both CLOCK_REALTIME).
-      const io::FtReading r = link.sensor().latest();
-      if (r.fresh && r.timestamp_ns > 0) {
-        timespec now{};
-        clock_gettime(CLOCK_REALTIME, &now);
-        const std::int64_t now_ns = static_cast<std::int64_t>(now.tv_sec) * 1000000000 + now.tv_nsec;
-        io_latency.record(static_cast<double>(now_ns - r.timestamp_ns) * 1e-3);
-      }
-    }
-    if (lockstep) {
-      frames = link.finishTick(syncs);
-      if (frames < 0) {
-        std::fprintf(stderr, "dockhild: %s\n", link.failure().c_str());
-        ex.linkLost(link.failure().c_str());
-        exit_code = kExitLinkLost;
-        break;
-      }
-    }
-    if (ex.summary().ticks % cfg.executive.telemetry.stats_decimation == 0) figures = clock.figures();
-    figures.consecutive_overruns = clock.consecutiveOverruns();
-    ex.reportLoop(figures);
-    if (ex.finished()) break;
-    if (ex.state() == exec::State::kDone && g_signals.load() > 0) break;  // safe stop completed
-    if (ex.state() == exec::State::kFault) {
-      if (fault_since < 0.0) fault_since = ex.time();
-      if ((o.exit_on_fault || g_signals.load() > 0) && ex.time() - fault_since >= 0.2) break;
-    } else {
-      fault_since = -1.0;
-    }
-    if (o.max_time_s > 0.0 && ex.time() >= o.max_time_s) break;
+  exec::SystemClock clock;
+  exec::RunnerOptions ro;
+  ro.observer = &io_probe;
+  ro.exit_on_fault = o.exit_on_fault;
+  ro.max_time_s = o.max_time_s;
+  exec::LoopRunner runner(ex, rig, clock, ro);
+  const exec::RunEnd end = runner.run(&g_signals);
+  int exit_code = kExitDone;
+  if (end == exec::RunEnd::kClockLost) {
+    std::fprintf(stderr, "dockhild: %s\n", rig.why());
+    exit_code = kExitLinkLost;
   }
   g_exec = nullptr;
-  // Orderly end: drives standing in done are shut down (brakes on) rather than left enabled
-  // for their heartbeat consumer to trip; a few periods so the frames reach them.
-  if (exit_code != kExitLinkLost && ex.state() != exec::State::kFault) {
-    if (ex.state() != exec::State::kDone) ex.requestStop(true);  // --max-time mid-session: quick stop
-    else ex.shutdownDrives();
-    for (int k = 0; k < 20; ++k) {
-      if (!lockstep) clock.waitNext();
-      const std::uint64_t syncs = link.master().syncCount();
-      ex.tick(frames);
-      if (lockstep && (frames = link.finishTick(syncs)) < 0) break;
-    }
-  }
   commands.stop();
   sink.stop();
 
-  const exec::LoopFigures final_figures = clock.figures();
+  const exec::LoopFigures final_figures = runner.figures();
+  const exec::DurationHistogram& io_latency = io_probe.histogram();
   const std::string summary_path = o.summary.empty() ? cfg.executive.summary_file : o.summary;
   const std::string json = sink.summaryJson(ex, final_figures, rt, io_latency);
   if (!summary_path.empty()) {
@@ -259,7 +237,7 @@ int run(const Options& o) {
   const auto& s = ex.summary();
   if (ex.state() == exec::State::kFault) {
     std::fprintf(stderr, "dockhild: FAULT %s: %s\n", exec::toString(ex.fault().cause), ex.fault().text);
-    if (link.master().faulted()) std::fprintf(stderr, "dockhild: master: %s\n", link.master().fault().describe().c_str());
+    if (rig.master().faulted()) std::fprintf(stderr, "dockhild: master: %s\n", rig.master().fault().describe().c_str());
     if (exit_code == kExitDone) exit_code = kExitFault;
   }
   std::printf("dockhild: %s after %.3f s (%lld ticks); %s; loop compute p50 %.1f us p99 %.1f us max %.1f us\n",

@@ -135,9 +135,15 @@ int runValidate(const Options& o) {
     hil::SocketWaiter waiter(buses.raw);
     hil::CanRigOptions ro;
     ro.connect_timeout_s = o.connect_timeout_s;
-    hil::CanRig can_rig(cfg, buses.ports, waiter, ro);
+    hil::CanRig can_rig(cfg.can, buses.ports, waiter, ro);
+    try {
+      can_rig.configure();
+    } catch (const rig::RigError& e) {
+      std::fprintf(stderr, "dockhil validate --backend can: %s\n", e.what());
+      return kExitRigFault;
+    }
     const auto r = validation::runValidation(cfg, kin, can_rig, o.series && !o.json.empty());
-    std::printf("dockhil validate --backend can: boot to Operation Enabled in %.3f s simulated, %llu SYNC rounds, "
+    std::printf("dockhil validate --backend can: boot to Operation Enabled in %.3f s, %llu SYNC rounds, "
                 "%llu F/T samples (%llu malformed, %llu counter errors), %llu unknown frames\n",
                 can_rig.stats().boot_s, static_cast<unsigned long long>(can_rig.stats().acks),
                 static_cast<unsigned long long>(can_rig.sensor().stats().samples),
@@ -166,8 +172,7 @@ int runValidate(const Options& o) {
                                              cfg.passive.mass_kg));
     std::printf("%-13s %5s %9s %9s %9s %9s %10s %9s  %s\n", "mode", "kp", "wnc/wn", "sqrt(kp)", "ratio", "e_f %",
                 "R", "e_r %", "result");
-    json = "[\n";
-    bool first = true;
+    nlohmann::json all = nlohmann::json::array();
     for (const auto mode : v.sweep_modes) {
       for (const double kp : v.sweep_kp) {
         config::RigConfig c = cfg;
@@ -186,11 +191,10 @@ int runValidate(const Options& o) {
         } else {
           std::printf("%-13s %5.2f  %s\n", r.mode.c_str(), kp, r.failure.c_str());
         }
-        json += (first ? "" : ",\n") + validation::toJson(r, c, false);
-        first = false;
+        all.push_back(validation::toJsonValue(r, c, false));
       }
     }
-    json += "]\n";
+    json = all.dump(2) + "\n";
     std::printf("(ratio = (wnc/wn)/sqrt(kp): 1 when the replicated frequency scales as sqrt(kp). At kp = 1\n"
                 " the e_f/e_r thresholds apply; at kp != 1 'PASS (sqrt kp)' means ratio within 2 %% and e_r\n"
                 " within its threshold.)\n");

@@ -116,7 +116,7 @@ int run(const Options& o) {
   const config::RigConfig& cfg = loaded.cfg;
   if (!cfg.can.present) throw config::ConfigError(o.config + ": no can: section (the virtual rig needs its buses)");
   const model::StewartKinematics& kin = *loaded.kin;
-  const model::Pose start = validation::scenarioStartPose(cfg, kin);
+  const model::Pose start = config::scenarioStartPose(cfg, kin);
   app::Buses buses;
   try {
     buses = app::openBuses(cfg);

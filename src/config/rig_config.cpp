@@ -221,4 +221,25 @@ void initialStates(const RigConfig& cfg, model::BodyState& active, model::BodySt
   passive.velocity_mps = vP_I - w2_I.cross(P_in_I.position_m - passive.position_m);
 }
 
+core::DockingModelParams dockingModelParams(const RigConfig& cfg) {
+  core::DockingModelParams mp;
+  mp.active = cfg.active;
+  mp.passive = cfg.passive;
+  mp.dynamics = cfg.dynamics;
+  mp.compensation = cfg.compensation;
+  mp.A_in_base = cfg.plant.A_in_base;
+  mp.P_in_top = cfg.plant.P_in_top;
+  mp.S_in_A = cfg.plant.sensor.S_in_A;
+  mp.period_s = cfg.period_s;
+  mp.max_condition = cfg.platform.max_condition;
+  return mp;
+}
+
+model::Pose scenarioStartPose(const RigConfig& cfg, const model::StewartKinematics& kinematics) {
+  core::DockingModel dm(dockingModelParams(cfg), kinematics);
+  model::BodyState active, passive;
+  initialStates(cfg, active, passive);
+  return dm.reset(0.0, active, passive);
+}
+
 }  // namespace dockhil::config

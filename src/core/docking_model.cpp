@@ -31,9 +31,30 @@ void DockingModel::command(const model::Pose& P_in_A_command) {
   out_.leg_targets_m = kin_.inverse(out_.top_in_base_command);
 }
 
+const char* toString(TickStatus status) noexcept {
+  switch (status) {
+    case TickStatus::kOk: return "ok";
+    case TickStatus::kNonFiniteInput: return "non_finite_input";
+    case TickStatus::kDynamics: return "dynamics";
+  }
+  return "unknown";
+}
+
 const TickOutput& DockingModel::tick(const model::Wrench& raw_in_S) {
-  out_.wrench_in_A = toActivePort(raw_in_S);
-  dynamics_.step(params_.period_s, out_.wrench_in_A);
+  if (!raw_in_S.force_N.allFinite() || !raw_in_S.torque_Nm.allFinite()) {
+    out_.status = TickStatus::kNonFiniteInput;
+    out_.error = "the F/T sample is not finite";
+    return out_;
+  }
+  const model::Wrench w = toActivePort(raw_in_S);
+  if (dynamics_.step(params_.period_s, w) != model::StepStatus::kOk) {
+    out_.status = TickStatus::kDynamics;
+    out_.error = dynamics_.stepError();
+    return out_;
+  }
+  out_.status = TickStatus::kOk;
+  out_.error = "";
+  out_.wrench_in_A = w;
   out_.t_s = dynamics_.time();
   out_.relative = dynamics_.relative();
   command(compensator_.update(out_.relative));

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <initializer_list>
 #include <limits>
 
-#include "dockhil/validation/validation_run.h"
 
 namespace dockhil::exec {
 
@@ -26,23 +26,63 @@ const char* toString(State s) {
 }
 
 
-Executive::Executive(const config::RigConfig& cfg, const model::StewartKinematics& kinematics, hil::CanLink& link,
-                     TelemetrySink* sink)
+namespace {
+
+template <std::size_t N>
+void put3(std::array<double, N>& dst, const model::Vec3& v) {
+  for (int i = 0; i < 3; ++i) dst[static_cast<std::size_t>(i)] = v[i];
+}
+void putQuat(std::array<double, 4>& dst, const model::Quat& q) { dst = {q.w(), q.x(), q.y(), q.z()}; }
+void putBody(telemetry::BodySample& b, const model::BodyState& s) {
+  put3(b.position_m, s.position_m);
+  put3(b.velocity_mps, s.velocity_mps);
+  putQuat(b.attitude_wxyz, s.attitude);
+  put3(b.body_rate_radps, s.rate_radps);
+}
+void putPose(std::array<double, 3>& p, std::array<double, 4>& q, const model::Pose& pose) {
+  put3(p, pose.position_m);
+  putQuat(q, pose.orientation);
+}
+
+FaultCause causeOf(rig::RigFaultKind k) {
+  switch (k) {
+    case rig::RigFaultKind::kDrive: return FaultCause::kDrive;
+    case rig::RigFaultKind::kBus: return FaultCause::kBus;
+    case rig::RigFaultKind::kSensorStale: return FaultCause::kSensorStale;
+    case rig::RigFaultKind::kSensorSaturated: return FaultCause::kSensorSaturated;
+    case rig::RigFaultKind::kClock: return FaultCause::kBus;
+    case rig::RigFaultKind::kNone: break;
+  }
+  return FaultCause::kNone;
+}
+
+}  // namespace
+
+Executive::Executive(const config::RigConfig& cfg, const model::StewartKinematics& kinematics, rig::RigInterface& rig,
+                     TelemetrySink* sink, const ExecutiveOptions& options)
     : cfg_(cfg),
       kin_(kinematics),
-      link_(link),
+      rig_(rig),
       sink_(sink),
-      model_(validation::modelParams(cfg), kinematics),
+      options_(options),
+      model_(config::dockingModelParams(cfg), kinematics),
       safety_(cfg.executive.safety, kinematics.geometry(), cfg.period_s),
       period_s_(cfg.period_s),
       run_s_(cfg.executive.run_s > 0.0 ? cfg.executive.run_s : cfg.scenario.duration_s) {
   model::BodyState active, passive;
   config::initialStates(cfg, active, passive);
   start_pose_ = model_.reset(0.0, active, passive);
+  start_legs_ = model_.last().leg_targets_m;
+  start_limit_ = model_.last().limit;
   home_pose_ = kinematics.geometry().home_top_in_base;
   run_in_s_ = model_.compensator().predictionHorizon() + 3.0 * period_s_;
   last_top_cmd_ = start_pose_;
+  prev_top_cmd_ = start_pose_;
+  top_uncompensated_ = start_pose_;
+  safety_.setEnergyStop(options.energy_stop);
   summary_.visited[static_cast<int>(State::kConnect)] = true;
+  record_.loop.period_s = period_s_;
+  telemetry::copyText(record_.state.name, toString(state_));
 }
 
 bool Executive::finished() const { return state_ == State::kDone && cfg_.executive.exit_when_done; }
@@ -61,37 +101,43 @@ void Executive::requestStop(bool quick) {
   }
 }
 
-void Executive::shutdownDrives() { link_.master().disable(); }
+void Executive::shutdownDrives() { rig_.shutdown(); }
 
 void Executive::linkLost(const char* why) {
+  if (state_ == State::kFault) return;
   safety_.raise(FaultCause::kBus, t_, -1, 0.0, 0.0, "bus: %s", why);
   latch();
   summary_.final_state = state_;
   summary_.fault = safety_.fault();
 }
 
-void Executive::reportLoop(const LoopFigures& f) {
-  record_.loop = f;
-  overrun_streak_.store(f.consecutive_overruns, std::memory_order_relaxed);
-}
-
-void Executive::event(std::int8_t severity, const char* code, const char* fmt, ...) {
-  EventRecord e;
+void Executive::event(telemetry::Severity severity, const char* code, std::initializer_list<double> values,
+                      const char* fmt, ...) {
+  telemetry::TelemetryEvent e;
+  e.utime_us = stamp_.utime_us;
   e.tick = tick_;
   e.t_s = t_;
   e.severity = severity;
-  e.state = state_;
-  std::snprintf(e.code, sizeof e.code, "%s", code);
+  telemetry::copyText(e.code, code);
+  telemetry::copyText(e.state, toString(state_));
   std::va_list ap;
   va_start(ap, fmt);
-  std::vsnprintf(e.text, sizeof e.text, fmt, ap);
+  std::vsnprintf(e.text.data(), e.text.size(), fmt, ap);
   va_end(ap);
+  std::size_t n = 0;
+  for (double v : values) {
+    if (n == e.values.size()) break;
+    e.values[n++] = v;
+  }
+  e.n_values = static_cast<std::uint32_t>(n);
   if (sink_ != nullptr) sink_->onEvent(e);
 }
 
 void Executive::enter(State s) {
   if (s == state_) return;
-  event(s == State::kFault ? 2 : 0, "state", "%s -> %s (t = %.3f s)", toString(state_), toString(s), t_);
+  event(s == State::kFault ? telemetry::Severity::kFault : telemetry::Severity::kInfo, "state",
+        {static_cast<double>(state_), static_cast<double>(s)}, "%s -> %s (t = %.3f s)", toString(state_), toString(s),
+        t_);
   state_ = s;
   state_since_s_ = t_;
   summary_.visited[static_cast<int>(s)] = true;
@@ -99,19 +145,15 @@ void Executive::enter(State s) {
 
 void Executive::latch() {
   const Fault& f = safety_.fault();
-  auto& master = link_.master();
-  if (!master.faulted()) {
-    const io::MasterPhase ph = master.phase();
-    if (ph == io::MasterPhase::kResetting || ph == io::MasterPhase::kConfiguring ||
-        ph == io::MasterPhase::kStarting || ph == io::MasterPhase::kEnabling) {
-      master.abort();  // no drive may be enabled after the fault (quick stop cannot reach them yet)
-    }
-  }
-  master.quickStop();
-  summary_.legs_at_fault_m = link_.master().actualLengths();
-  event(2, toString(f.cause), "%s", f.text);
+  rig_.quickStop();
+  summary_.legs_at_fault_m = legs_now_;
+  event(telemetry::Severity::kFault, toString(f.cause), {f.value, f.limit, static_cast<double>(f.index)}, "%s", f.text);
   move_.active = false;
   enter(State::kFault);
+}
+
+void Executive::raiseRigFault(const rig::RigFault& f) {
+  safety_.raise(causeOf(f.kind), t_, f.index, f.value, f.limit, "%s", f.text);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -153,8 +195,8 @@ model::Pose Executive::movePose() const {
 
 bool Executive::moveDone() const { return t_ - move_.t0 >= move_.duration + cfg_.executive.motion.settle_s; }
 
-model::Pose Executive::actualTopPose() {
-  const model::FkResult fk = kin_.forward(link_.master().actualLengths(), home_pose_);
+model::Pose Executive::actualTopPose(const model::LegVector& legs_m) {
+  const model::FkResult fk = kin_.forward(legs_m, home_pose_);
   if (!fk.converged) {
     safety_.raise(FaultCause::kWorkspace, t_, -1, fk.residual_m, 0.0,
                   "workspace: forward kinematics of the measured leg lengths did not converge (residual %.3g m)",
@@ -175,6 +217,12 @@ bool Executive::commandLegs(const model::LegVector& targets) {
   return true;
 }
 
+void Executive::beginTare() {
+  tare_sum_.setZero();
+  tare_count_ = 0;
+  enter(State::kTare);
+}
+
 // ---------------------------------------------------------------------------------------------
 void Executive::handleCommands() {
   const std::uint32_t bits = commands_.exchange(0, std::memory_order_acq_rel);
@@ -187,13 +235,15 @@ void Executive::handleCommands() {
   for (unsigned c = 0; c < 5; ++c) {
     if (bits & (1u << c)) {
       ++summary_.commands_accepted;
-      event(0, "command", "%s in state %s", toString(static_cast<Command>(c)), toString(state_));
+      event(telemetry::Severity::kInfo, "command", {static_cast<double>(c)}, "%s in state %s",
+            toString(static_cast<Command>(c)), toString(state_));
     }
   }
   const std::uint64_t rejected = rejected_.load(std::memory_order_acquire);
   if (rejected != rejected_reported_) {
-    event(1, "command_rejected", "%llu command(s) refused, last: %s",
-          static_cast<unsigned long long>(rejected - rejected_reported_),
+    event(telemetry::Severity::kWarning, "command_rejected",
+          {static_cast<double>(rejected - rejected_reported_), static_cast<double>(rejected)},
+          "%llu command(s) refused, last: %s", static_cast<unsigned long long>(rejected - rejected_reported_),
           toString(static_cast<CommandReject>(last_reject_.load(std::memory_order_relaxed))));
     rejected_reported_ = rejected;
     summary_.commands_rejected = rejected;
@@ -215,20 +265,13 @@ void Executive::handleCommands() {
   }
   if (has(Command::kReset) && state_ == State::kFault) {
     safety_.clear();
-    link_.clearBusFault();
+    rig_.reset(t_);
     streaming_ = false;  // the stream is restarted once the drives are operational again
-    stream_ticks_ = 0;
-    auto& master = link_.master();
-    if (master.faulted() || master.phase() == io::MasterPhase::kQuickStop) master.faultReset();
     have_hold_ = false;
     enter(State::kConnect);
     return;
   }
-  if (has(Command::kTare) && (state_ == State::kReady || state_ == State::kArmed)) {
-    tare_sum_.setZero();
-    tare_count_ = 0;
-    enter(State::kTare);
-  }
+  if (has(Command::kTare) && (state_ == State::kReady || state_ == State::kArmed)) beginTare();
   if (has(Command::kArm) && state_ == State::kReady) enter(State::kArmed);
   if (has(Command::kStart) && state_ == State::kArmed) {
     model::BodyState active, passive;
@@ -242,48 +285,33 @@ void Executive::handleCommands() {
   }
 }
 
-bool Executive::checkSensor() {
-  const io::FtReading r = link_.sensor().latest();
-  const int stale_after = cfg_.can.sensor.stale_after_periods;
-  if (r.valid && r.saturated) {
-    safety_.raise(FaultCause::kSensorSaturated, t_, -1, r.raw[2], cfg_.can.sensor.saturation_counts,
-                  "sensor_saturated: %s, status 0x%02X, counts Fx %d Fy %d Fz %d",
-                  (r.status & io::kFtStatusOverload) ? "overload bit set" : "value clipped", r.status, r.raw[0],
-                  r.raw[1], r.raw[2]);
-    return false;
-  }
-  if (r.stale && stream_ticks_ > stale_after + 1) {
-    if (link_.quietAsLongAsTheSensor()) {
-      safety_.raise(FaultCause::kBus, t_, -1, static_cast<double>(link_.stats().quiet_exchanges), 0.0,
-                    "bus: silence, no frame from the rig for %llu periods",
-                    static_cast<unsigned long long>(link_.stats().quiet_exchanges));
-      return false;
-    }
-    safety_.raise(FaultCause::kSensorStale, t_, -1, r.age_ticks, stale_after,
-                  "sensor_stale: no new F/T sample for %u periods (limit %d, last counter %u)", r.age_ticks,
-                  stale_after, static_cast<unsigned>(r.counter));
-    return false;
-  }
-  return true;
-}
-
-void Executive::stepState(const io::FtReading& r) {
-  auto& master = link_.master();
+void Executive::stepState(const rig::RigInput& in) {
   switch (state_) {
     case State::kConnect:
-      if (master.operational()) {
-        auto& sensor = link_.sensor();
-        sensor.reset();
-        sensor.setBias(model::Wrench{});
-        link_.send(cfg_.can.sensor_bus, sensor.startStreamingFrame());
+      if (in.drives == rig::DrivePhase::kOperational && in.leg_actual_m.allFinite()) {
+        if (!start_limit_.ok()) {
+          safety_.raise(FaultCause::kWorkspace, t_, start_limit_.leg, start_limit_.value, start_limit_.limit,
+                        "workspace: initial pose outside the workspace: %s on leg %d (%.5f, limit %.5f)",
+                        model::toString(start_limit_.kind), start_limit_.leg + 1, start_limit_.value,
+                        start_limit_.limit);
+          return;
+        }
+        rig_.startSensor(t_);
         streaming_ = true;
-        stream_ticks_ = 0;
         safety_.resetTargets();
-        const model::Pose here = actualTopPose();
-        if (safety_.faulted()) return;
-        startMove(here, start_pose_);
-        enter(State::kHome);
-        stepState(r);
+        const bool at_start = options_.skip_homing_at_start && first_connect_ &&
+                              (in.leg_actual_m - start_legs_).cwiseAbs().maxCoeff() <= options_.home_tolerance_m;
+        first_connect_ = false;
+        if (at_start) {
+          last_top_cmd_ = prev_top_cmd_ = start_pose_;
+          beginTare();
+        } else {
+          const model::Pose here = actualTopPose(in.leg_actual_m);
+          if (safety_.faulted()) return;
+          startMove(here, start_pose_);
+          enter(State::kHome);
+        }
+        stepState(in);
       }
       return;
     case State::kHome:
@@ -291,8 +319,9 @@ void Executive::stepState(const io::FtReading& r) {
       const model::Pose p = movePose();
       const model::LimitViolation lim = kin_.checkPose(p, cfg_.platform.max_condition);
       if (!lim.ok()) {
-        safety_.raise(FaultCause::kWorkspace, t_, lim.leg, lim.value, lim.limit, "workspace: %s move refused: %s on leg %d (%.5f, limit %.5f)",
-                      toString(state_), model::toString(lim.kind), lim.leg + 1, lim.value, lim.limit);
+        safety_.raise(FaultCause::kWorkspace, t_, lim.leg, lim.value, lim.limit,
+                      "workspace: %s move refused: %s on leg %d (%.5f, limit %.5f)", toString(state_),
+                      model::toString(lim.kind), lim.leg + 1, lim.value, lim.limit);
         return;
       }
       prev_top_cmd_ = last_top_cmd_;
@@ -301,10 +330,7 @@ void Executive::stepState(const io::FtReading& r) {
       if (moveDone()) {
         move_.active = false;
         if (state_ == State::kHome) {
-          tare_sum_.setZero();
-          tare_count_ = 0;
-          last_tare_counter_ = -1;
-          enter(State::kTare);
+          beginTare();
         } else {
           done_hold_ = kin_.inverse(home_pose_);
           have_done_hold_ = true;
@@ -314,66 +340,80 @@ void Executive::stepState(const io::FtReading& r) {
       return;
     }
     case State::kTare:
-      commandLegs(kin_.inverse(start_pose_));
-      if (r.valid && static_cast<int>(r.counter) != last_tare_counter_) {
-        tare_sum_ += r.wrench_in_S.asVector();
+      commandLegs(start_legs_);
+      // Every new sample of the current stream, at rest: the stream restarted at connect, so a
+      // sample read before it never counts.
+      if (in.streaming && in.sensor.fresh) {
+        tare_sum_ += in.sensor.wrench_in_S.asVector();
         ++tare_count_;
-        last_tare_counter_ = r.counter;
       }
       if (t_ - state_since_s_ >= cfg_.executive.tare_s - 1e-9 && tare_count_ >= cfg_.executive.tare_min_samples) {
-        const model::Wrench bias = model::Wrench::fromVector(tare_sum_ / static_cast<double>(tare_count_));
+        // No sample asked for (tare_s 0, tare_min_samples 0): no tare, the bias stays as it is.
+        const model::Wrench bias = tare_count_ > 0
+                                       ? model::Wrench::fromVector(tare_sum_ / static_cast<double>(tare_count_))
+                                       : model_.bias();
         model_.setBias(bias);
         summary_.bias_in_S = bias;
         summary_.tare_samples = tare_count_;
-        event(0, "tare", "bias Fx %.3f Fy %.3f Fz %.3f N, Tx %.4f Ty %.4f Tz %.4f N m from %d samples",
-              bias.force_N.x(), bias.force_N.y(), bias.force_N.z(), bias.torque_Nm.x(), bias.torque_Nm.y(),
-              bias.torque_Nm.z(), tare_count_);
+        event(telemetry::Severity::kInfo, "tare",
+              {bias.force_N.x(), bias.force_N.y(), bias.force_N.z(), bias.torque_Nm.x(), bias.torque_Nm.y(),
+               bias.torque_Nm.z(), static_cast<double>(tare_count_)},
+              "bias Fx %.3f Fy %.3f Fz %.3f N, Tx %.4f Ty %.4f Tz %.4f N m from %d samples", bias.force_N.x(),
+              bias.force_N.y(), bias.force_N.z(), bias.torque_Nm.x(), bias.torque_Nm.y(), bias.torque_Nm.z(),
+              tare_count_);
         enter(State::kReady);
         if (cfg_.executive.commands.auto_arm && !auto_spent_) command(Command::kArm);
       }
       return;
     case State::kReady:
-      commandLegs(kin_.inverse(start_pose_));
+      commandLegs(start_legs_);
       return;
     case State::kDone:
       if (have_done_hold_) {
         commandLegs(done_hold_);
-      } else if (master.operational() && master.actualLengths().allFinite()) {
-        done_hold_ = master.actualLengths();
+      } else if (in.drives == rig::DrivePhase::kOperational && in.leg_actual_m.allFinite()) {
+        done_hold_ = in.leg_actual_m;
         have_done_hold_ = true;
         commandLegs(done_hold_);
       }
       return;
     case State::kArmed:
-      commandLegs(kin_.inverse(start_pose_));
+      commandLegs(start_legs_);
       if (cfg_.executive.commands.auto_start && !auto_spent_ && t_ - state_since_s_ >= period_s_ * 0.5)
         command(Command::kStart);
       return;
     case State::kRunning: {
-      core::TickOutput const* out = nullptr;
-      try {
-        out = &model_.tick(r.wrench_in_S);
-      } catch (const std::exception& e) {
-        safety_.raise(FaultCause::kDynamics, t_, -1, 0.0, 0.0, "dynamics: %s", e.what());
+      const core::TickOutput& out = model_.tick(in.sensor.wrench_in_S);
+      if (out.status == core::TickStatus::kNonFiniteInput) {
+        safety_.raise(FaultCause::kNonFinite, t_, -1, in.sensor.wrench_in_S.force_N.norm(), 0.0,
+                      "non_finite: F/T sample not finite (Fx %g Fy %g Fz %g N, Tx %g Ty %g Tz %g N m, counter %u)",
+                      in.sensor.wrench_in_S.force_N.x(), in.sensor.wrench_in_S.force_N.y(),
+                      in.sensor.wrench_in_S.force_N.z(), in.sensor.wrench_in_S.torque_Nm.x(),
+                      in.sensor.wrench_in_S.torque_Nm.y(), in.sensor.wrench_in_S.torque_Nm.z(),
+                      static_cast<unsigned>(in.sensor.counter));
         return;
       }
-      record_.wrench_in_A = out->wrench_in_A;
-      record_.relative = out->relative;
-      record_.P_in_A_uncompensated = out->relative.P_in_A;
-      record_.P_in_A_compensated = out->P_in_A_command;
+      if (out.status != core::TickStatus::kOk) {
+        safety_.raise(FaultCause::kDynamics, t_, -1, 0.0, 0.0, "dynamics: %s", out.error);
+        return;
+      }
+      wrench_in_A_ = out.wrench_in_A;
+      relative_ = out.relative;
+      const auto& mp = model_.params();
+      top_uncompensated_ = mp.A_in_base * out.relative.P_in_A * mp.P_in_top.inverse();
       Warning w;
-      if (!safety_.checkWrench(t_, out->wrench_in_A, w)) return;
-      if (w.raised) event(1, "force_warning", "%s", w.text);
-      if (!out->limit.ok()) {
-        safety_.raise(FaultCause::kWorkspace, t_, out->limit.leg, out->limit.value, out->limit.limit,
+      if (!safety_.checkWrench(t_, out.wrench_in_A, w)) return;
+      if (w.raised) event(telemetry::Severity::kWarning, "force_warning", {out.wrench_in_A.force_N.norm()}, "%s", w.text);
+      if (!out.limit.ok()) {
+        safety_.raise(FaultCause::kWorkspace, t_, out.limit.leg, out.limit.value, out.limit.limit,
                       "workspace: commanded pose refused: %s on leg %d (%.5f, limit %.5f)",
-                      model::toString(out->limit.kind), out->limit.leg + 1, out->limit.value, out->limit.limit);
+                      model::toString(out.limit.kind), out.limit.leg + 1, out.limit.value, out.limit.limit);
         return;
       }
-      if (!safety_.observe(t_, out->wrench_in_A, out->relative.P_in_A)) return;
+      if (!safety_.observe(t_, out.wrench_in_A, out.relative.P_in_A)) return;
       prev_top_cmd_ = last_top_cmd_;
-      last_top_cmd_ = out->top_in_base_command;
-      if (!commandLegs(out->leg_targets_m)) return;
+      last_top_cmd_ = out.top_in_base_command;
+      if (!commandLegs(out.leg_targets_m)) return;
       if (t_ - summary_.run_started_s >= run_s_ - 1e-9) {
         summary_.run_ended_s = t_;
         startStop(/*before_this_tick=*/false);
@@ -386,74 +426,38 @@ void Executive::stepState(const io::FtReading& r) {
 }
 
 // ---------------------------------------------------------------------------------------------
-void Executive::tick(int frames_before) {
+void Executive::tick(const TickStamp& stamp) {
   ++tick_;
   t_ = static_cast<double>(tick_) * period_s_;
-  auto& master = link_.master();
-  auto& sensor = link_.sensor();
-  sensor.tick();
-  const int frames = link_.drain() + frames_before;
-  if (!started_) {
-    master.start(t_);
-    started_ = true;
+  stamp_ = stamp;
+  const rig::RigInput& in = rig_.read(t_);
+  legs_now_ = in.leg_actual_m;
+  if (!activated_) {
+    rig_.activate(t_);
+    activated_ = true;
   }
-  if (streaming_) ++stream_ticks_;
   handleCommands();
 
   if (state_ != State::kFault) {
     if (!safety_.faulted()) {
-      const int streak = overrun_streak_.load(std::memory_order_relaxed);
-      if (link_.busFault()[0] != '\0') {
-        safety_.raise(FaultCause::kBus, t_, -1, 0.0, 0.0, "bus: %s", link_.busFault());
-      } else if (link_.silent(frames)) {
-        safety_.raise(FaultCause::kBus, t_, -1, static_cast<double>(link_.stats().quiet_exchanges), 0.0,
-                      "bus: silence, no frame from the rig for %llu periods",
-                      static_cast<unsigned long long>(link_.stats().quiet_exchanges));
-      } else if (master.faulted()) {
-        const io::MasterFault& mf = master.fault();
-        safety_.raise(FaultCause::kDrive, t_, mf.drive, static_cast<double>(mf.code), 0.0,
-                      "drive: drive %d (node 0x%02X) %s, code 0x%04X, statusword 0x%04X", mf.drive + 1, mf.node,
-                      io::toString(mf.kind), static_cast<unsigned>(mf.code), mf.statusword);
+      const int streak = stamp.consecutive_overruns;
+      if (in.fault.active()) {
+        raiseRigFault(in.fault);
       } else if (streak >= cfg_.executive.safety.overrun_fault_streak) {
         safety_.raise(FaultCause::kOverrun, t_, -1, streak, cfg_.executive.safety.overrun_fault_streak,
                       "overrun: %d consecutive overruns (limit %d)", streak, cfg_.executive.safety.overrun_fault_streak);
-      } else if (streaming_) {
-        checkSensor();
       }
     }
-    const io::FtReading r = sensor.latest();
-    if (!safety_.faulted()) stepState(r);
+    if (!safety_.faulted()) stepState(in);
     if (safety_.faulted()) latch();
-    // Outside a run the processed wrench is the reading moved to A with the current bias.
-    if (state_ != State::kRunning) record_.wrench_in_A = model_.toActivePort(r.wrench_in_S);
-    record_.raw_in_S = r.wrench_in_S;
-    record_.sensor_counter = r.counter;
-    record_.sensor_status = r.status;
-    record_.sensor_stale = r.stale;
-    record_.sensor_saturated = r.saturated;
   }
-
-  master.step(t_);
-  if (state_ == State::kConnect && master.operational() && !have_hold_ && master.actualLengths().allFinite()) {
-    hold_m_ = master.actualLengths();  // just enabled: hold where the legs are until homing starts
-    have_hold_ = true;
+  // Outside a run the processed wrench is the reading moved to A with the current bias.
+  if (state_ != State::kRunning) {
+    const model::Wrench& raw = in.sensor.wrench_in_S;
+    if (raw.force_N.allFinite() && raw.torque_Nm.allFinite()) wrench_in_A_ = model_.toActivePort(raw);
   }
-  if (state_ != State::kFault && master.operational() && have_hold_) master.writeTargets(hold_m_);
-
-  // Telemetry.
-  record_.tick = tick_;
-  record_.t_s = t_;
-  record_.state = state_;
-  if (state_ == State::kRunning) {
-    record_.active = model_.dynamics().active();
-    record_.passive = model_.dynamics().passive();
-  }
-  record_.top_command_in_base = last_top_cmd_;
-  record_.leg_target_m = have_hold_ ? hold_m_ : model::LegVector::Constant(std::numeric_limits<double>::quiet_NaN());
-  record_.leg_actual_m = master.actualLengths();
-  for (int i = 0; i < model::kNumLegs; ++i) record_.statusword[i] = master.feedback(i).statusword;
-  record_.injected_energy_J = safety_.injectedEnergy();
-  if (sink_ != nullptr) sink_->onTick(record_);
+  rig_.write(t_, state_ != State::kFault && have_hold_ ? &hold_m_ : nullptr);
+  fillRecord(in);
 
   summary_.final_state = state_;
   summary_.fault = safety_.fault();
@@ -462,12 +466,66 @@ void Executive::tick(int frames_before) {
   summary_.peak_force_N = safety_.maxForceNorm();
   summary_.injected_energy_J = safety_.injectedEnergy();
   summary_.absorbed_energy_J = safety_.absorbedEnergy();
-  const auto& ss = sensor.stats();
-  summary_.sensor_samples = ss.samples;
-  summary_.sensor_malformed = ss.malformed_frames;
-  summary_.sensor_missed = ss.missed_samples;
-  summary_.unknown_frames = link_.stats().unknown_frames;
-  summary_.legs_final_m = record_.leg_actual_m;
+  summary_.sensor_samples = in.counters.sensor_samples;
+  summary_.sensor_malformed = in.counters.sensor_malformed;
+  summary_.sensor_missed = in.counters.sensor_missed;
+  summary_.unknown_frames = in.counters.unknown_frames;
+  summary_.legs_final_m = in.leg_actual_m;
+}
+
+void Executive::fillRecord(const rig::RigInput& in) {
+  telemetry::TelemetrySample& r = record_;
+  r.utime_us = stamp_.utime_us;
+  r.tick = tick_;
+  r.t_s = t_;
+  // State.
+  telemetry::copyText(r.state.name, toString(state_));
+  telemetry::copyText(r.state.fault_cause, safety_.faulted() ? safety_.fault().text : "");
+  r.state.armed = state_ == State::kArmed || state_ == State::kRunning;
+  r.state.run_time_s = t_;
+  // Spacecraft (the dynamics' state; held outside a run).
+  if (state_ == State::kRunning) {
+    const auto& dyn = model_.dynamics();
+    r.spacecraft.t_s = dyn.time();
+    putBody(r.spacecraft.active, dyn.active());
+    putBody(r.spacecraft.passive, dyn.passive());
+    put3(r.spacecraft.rel_position_m, relative_.P_in_A.position_m);
+    putQuat(r.spacecraft.rel_quat_wxyz, relative_.P_in_A.orientation);
+    put3(r.spacecraft.rel_linear_mps, relative_.twist_in_A.linear_mps);
+    put3(r.spacecraft.rel_angular_radps, relative_.twist_in_A.angular_radps);
+  }
+  // Sensor and wrench.
+  const rig::SensorReading& s = in.sensor;
+  put3(r.wrench.raw_force_N, s.wrench_in_S.force_N);
+  put3(r.wrench.raw_torque_Nm, s.wrench_in_S.torque_Nm);
+  put3(r.wrench.force_N, wrench_in_A_.force_N);
+  put3(r.wrench.torque_Nm, wrench_in_A_.torque_Nm);
+  r.wrench.sensor_counter = s.counter;
+  r.wrench.status = s.status;
+  r.wrench.stale = s.stale;
+  r.wrench.saturated = s.saturated;
+  // Platform: the top pose from the dynamics before compensation, and what is commanded.
+  putPose(r.platform.cmd_position_m, r.platform.cmd_quat_wxyz,
+          state_ == State::kRunning ? top_uncompensated_ : last_top_cmd_);
+  putPose(r.platform.comp_position_m, r.platform.comp_quat_wxyz, last_top_cmd_);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int i = 0; i < model::kNumLegs; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    r.platform.leg_target_m[k] = have_hold_ && state_ != State::kFault ? hold_m_[i] : nan;
+    r.platform.leg_actual_m[k] = in.leg_actual_m[i];
+    r.platform.statusword[k] = in.statusword[k];
+  }
+  // Loop (compute_us is set by publish()).
+  r.loop.period_s = period_s_;
+  r.loop.wakeup_latency_us = stamp_.wakeup_latency_us;
+  r.loop.overruns = static_cast<std::int64_t>(stamp_.overruns);
+  r.loop.consecutive_overruns = stamp_.consecutive_overruns;
+  r.loop.ticks = static_cast<std::int64_t>(stamp_.loop_ticks);
+}
+
+void Executive::publish(double compute_us) {
+  record_.loop.compute_us = compute_us;
+  if (sink_ != nullptr) sink_->onTick(record_);
 }
 
 }  // namespace dockhil::exec

@@ -175,7 +175,7 @@ bool SafetyMonitor::observe(double t_s, const model::Wrench& w, const model::Pos
   work_J_ += work;
   absorbed_J_ = std::max(absorbed_J_, -work_J_);
   const double allowed = std::max(cfg_.energy_growth_rel * absorbed_J_, cfg_.energy_floor_J);
-  if (work_J_ > allowed) {
+  if (energy_stop_ && work_J_ > allowed) {
     raise(FaultCause::kEnergy, t_s, -1, work_J_, allowed,
           "energy_growth: the loop injected %.3g J into the contact (allowed %.3g J: %.0f %% of the %.3g J absorbed, at least the floor)",
           work_J_, allowed, cfg_.energy_growth_rel * 100, absorbed_J_);

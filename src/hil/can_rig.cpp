@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "dockhil/io/canopen.h"
 
@@ -17,10 +18,18 @@ using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-io::MasterConfig lockstepMaster(const config::CanConfig& can) {
+io::MasterConfig masterConfig(const config::CanConfig& can) {
   io::MasterConfig m = can.master;
   m.sync_every_cycle = can.clock == config::RigClock::kLockstep;
   return m;
+}
+
+const config::CanConfig& checked(const config::CanConfig& can, std::size_t ports) {
+  if (!can.present) throw rig::RigError("the configuration has no can: section (needed for the CAN rig)");
+  if (ports != can.buses.size())
+    throw rig::RigError(std::to_string(ports) + " CAN ports given for " + std::to_string(can.buses.size()) +
+                        " buses in can.buses");
+  return can;
 }
 
 }  // namespace
@@ -32,32 +41,29 @@ SocketWaiter::SocketWaiter(std::span<io::SocketCanPort* const> ports) {
 bool SocketWaiter::wait(double timeout_s) {
   for (auto& p : fds_) p.revents = 0;
   const int ms = timeout_s <= 0.0 ? 0 : static_cast<int>(std::ceil(timeout_s * 1e3));
-  const int n = ::poll(fds_.data(), fds_.size(), ms);
-  return n > 0;
+  return ::poll(fds_.data(), fds_.size(), ms) > 0;
 }
 
 // ---------------------------------------------------------------------------------------------
-CanLink::CanLink(const config::CanConfig& can, std::span<io::CanPort* const> ports, FrameWaiter& waiter,
-                 const CanRigOptions& options)
-    : can_(can),
+CanRig::CanRig(const config::CanConfig& can, std::span<io::CanPort* const> ports, FrameWaiter& waiter,
+               const CanRigOptions& options)
+    : can_(checked(can, ports.size())),
       ports_(ports.begin(), ports.end()),
       waiter_(waiter),
       options_(options),
-      master_(lockstepMaster(can), ports),
-      sensor_(can.sensor) {
-  if (!can.present) throw CanRigError("the configuration has no can: section (needed for the CAN backend)");
-  if (ports_.size() != can_.buses.size())
-    throw CanRigError(std::to_string(ports_.size()) + " CAN ports given for " + std::to_string(can_.buses.size()) +
-                      " buses in can.buses");
-  lockstep_ = can_.clock == config::RigClock::kLockstep;
+      master_(masterConfig(can), ports),
+      sensor_(can.sensor),
+      supervisor_(can.sensor.stale_after_periods),
+      lockstep_(can.clock == config::RigClock::kLockstep) {
+  in_.leg_actual_m = master_.actualLengths();
 }
 
-bool CanLink::send(int bus, const io::CanFrame& frame) {
+bool CanRig::send(int bus, const io::CanFrame& frame) {
   if (bus < 0 || bus >= static_cast<int>(ports_.size())) return false;
   return ports_[static_cast<std::size_t>(bus)]->send(frame);
 }
 
-bool CanLink::knownId(std::uint32_t id) const {
+bool CanRig::knownId(std::uint32_t id) const {
   if (id == io::kCobNmt || id == io::kCobSync) return true;
   for (const auto& d : can_.master.drives) {
     const std::uint32_t n = d.node_id;
@@ -68,7 +74,7 @@ bool CanLink::knownId(std::uint32_t id) const {
   return id == io::kCobHeartbeatBase + can_.master.master_node_id;
 }
 
-void CanLink::dispatch(int port, const io::CanFrame& frame) {
+void CanRig::dispatch(int port, const io::CanFrame& frame) {
   if (frame.error) {
     ++stats_.error_frames;
     const io::CanErrorKind kind = io::decodeErrorFrame(frame);
@@ -102,68 +108,25 @@ void CanLink::dispatch(int port, const io::CanFrame& frame) {
   master_.onFrame(frame);
 }
 
-int CanLink::drain() {
+int CanRig::drain() {
+  // Frames that show the rig is alive: neither acknowledgements (the clock, sent even by a
+  // "silent" rig) nor CAN error frames count.
   io::CanFrame frame;
   int n = 0;
-  const std::uint64_t acks = stats_.acks + stats_.stale_acks;
+  const std::uint64_t acks0 = stats_.acks + stats_.stale_acks;
   for (std::size_t p = 0; p < ports_.size(); ++p) {
     while (ports_[p]->receive(frame)) {
       dispatch(static_cast<int>(p), frame);
       if (!frame.error) ++n;
     }
   }
-  return n - static_cast<int>(stats_.acks + stats_.stale_acks - acks);
+  return n - static_cast<int>(stats_.acks + stats_.stale_acks - acks0);
 }
 
-int CanLink::awaitAck(std::uint64_t round) {
-  const auto t0 = Clock::now();
-  int frames = 0;
-  for (;;) {
-    frames += drain();
-    if (ack_seen_ && last_ack_round_ >= round) {
-      frames += drain();  // whatever the rig sent just before its acknowledgement
-      return frames;
-    }
-    const double left = options_.ack_timeout_s - secondsSince(t0);
-    if (left <= 0.0) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "lockstep: the virtual rig did not acknowledge SYNC round %llu within %.1f s",
-                    static_cast<unsigned long long>(round), options_.ack_timeout_s);
-      if (failure_.empty()) failure_ = buf;
-      return -1;
-    }
-    waiter_.wait(left);
-  }
-}
-
-int CanLink::finishTick(std::uint64_t syncs_before) {
-  ++stats_.exchanges;
-  if (lockstep_ && master_.syncCount() != syncs_before) return awaitAck(last_ack_round_ + 1);
-  return drain();
-}
-
-bool CanLink::silent(int frames_this_tick) {
-  stats_.quiet_exchanges = frames_this_tick > 0 || !master_.operational() ? 0 : stats_.quiet_exchanges + 1;
-  return stats_.quiet_exchanges > static_cast<std::uint64_t>(std::max(can_.sensor.stale_after_periods, 1));
-}
-
-bool CanLink::quietAsLongAsTheSensor() const {
-  // The tick that went quiet still carried the TPDOs of its round, hence the + 1.
-  return stats_.quiet_exchanges + 1 >= static_cast<std::uint64_t>(std::max(can_.sensor.stale_after_periods, 1));
-}
-
-std::string CanLink::silenceMessage() const {
-  std::string ifaces;
-  for (const auto& b : can_.buses) ifaces += (ifaces.empty() ? "" : ",") + b.interface;
-  return "bus silence: no frame from the rig on " + ifaces + " for " + std::to_string(stats_.quiet_exchanges) +
-         " periods";
-}
-
-bool CanLink::connect() {
-  if (connected_) return true;
-  if (!lockstep_) {
+void CanRig::configure() {
+  if (connected_ || !lockstep_) {
     connected_ = true;
-    return true;
+    return;
   }
   const auto t0 = Clock::now();
   constexpr double kRetry = 0.5;  // s between handshake SYNCs
@@ -177,8 +140,9 @@ bool CanLink::connect() {
       char buf[96];
       std::snprintf(buf, sizeof buf, "no lockstep acknowledgement from the virtual rig within %.1f s",
                     options_.connect_timeout_s);
-      failure_ = std::string(buf) + " on " + ifaces + ": is dockhil-vrig running with this configuration?";
-      return false;
+      const std::string msg = std::string(buf) + " on " + ifaces + ": is dockhil-vrig running with this configuration?";
+      std::snprintf(why_, sizeof why_, "%s", msg.c_str());
+      throw rig::RigError(msg);
     }
     if (now >= next) {
       const io::CanFrame sync = io::encodeSync(0);
@@ -200,98 +164,179 @@ bool CanLink::connect() {
     }
   }
   connected_ = true;
-  return true;
 }
 
-// ---------------------------------------------------------------------------------------------
-CanRig::CanRig(const config::RigConfig& cfg, std::span<io::CanPort* const> ports, FrameWaiter& waiter,
-               const CanRigOptions& options)
-    : link_(cfg.can, ports, waiter, options), period_s_(cfg.period_s), options_(options) {}
-
-bool CanRig::fail(const std::string& why) {
-  if (failure_.empty()) failure_ = why;
-  return false;
+void CanRig::activate(double t_s) {
+  master_.start(t_s);
+  activated_ = true;
+  activated_s_ = t_s;
+  have_hold_ = false;
 }
 
-bool CanRig::exchange(const model::LegVector* targets) {
-  t_ += period_s_;
-  auto& master = link_.master();
-  link_.sensor().tick();
-  const std::uint64_t syncs = master.syncCount();
-  master.step(t_);
-  if (targets != nullptr && master.operational()) master.writeTargets(*targets);
-  const int frames = link_.finishTick(syncs);
-  if (frames < 0) return fail(link_.failure());
-  if (link_.busFault()[0] != '\0') return fail(link_.busFault());
-  if (link_.silent(frames)) return fail(link_.silenceMessage());
-  if (master.faulted()) return fail(master.fault().describe());
-  return true;
-}
-
-bool CanRig::prepare(const model::Pose& /*top0*/, const model::LegVector& /*legs0*/) {
-  // The virtual rig powers up at the start pose itself; a real rig is homed there first.
-  if (!link_.lockstep()) return fail("the CAN validation run needs can.clock: lockstep (a free-running rig is driven in real time)");
-  if (!link_.connect()) return fail(link_.failure());
-  auto& master = link_.master();
-  master.start(t_);
-  const double t_boot0 = t_;
-  while (!master.operational()) {
-    if (!exchange(nullptr)) return false;
-    if (t_ - t_boot0 > options_.boot_timeout_s) {
-      char buf[128];
-      std::snprintf(buf, sizeof buf, "drives not operational %.2f s after the boot started (phase %s)",
-                    options_.boot_timeout_s, io::toString(master.phase()));
-      return fail(buf);
-    }
-  }
-  link_.stats().boot_s = t_ - t_boot0;
-  // The stream starts between two rounds: the rig restarts its sensor at the current rig time,
-  // which is the experiment's time 0.
-  auto& sensor = link_.sensor();
-  sensor.reset();
-  sensor.setBias(model::Wrench{});
-  if (!link_.send(link_.config().sensor_bus, sensor.startStreamingFrame()))
-    return fail("could not send the sensor start command");
+void CanRig::startSensor(double /*t_s*/) {
+  // The stream starts between two rounds: the rig restarts its sensor at the current rig time.
+  sensor_.reset();
+  samples_at_read_ = sensor_.stats().samples;
+  send(can_.sensor_bus, sensor_.startStreamingFrame());
   streaming_ = true;
-  stream_ticks_ = 0;
-  return true;
+  supervisor_.restart();
 }
 
-bool CanRig::step(double /*t_s*/, const model::LegVector& leg_targets_m) {
-  if (!exchange(&leg_targets_m)) return false;
-  const auto& master = link_.master();
-  if (!master.operational()) return fail(std::string("master left operation: phase ") + io::toString(master.phase()));
-  ++stream_ticks_;
-  const io::FtReading r = link_.sensor().latest();
-  const int stale_after = link_.config().sensor.stale_after_periods;
-  if (r.valid && r.saturated) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "F/T sensor saturated (status 0x%02X, counts Fx %d Fy %d Fz %d)", r.status,
-                  r.raw[0], r.raw[1], r.raw[2]);
-    return fail(buf);
-  }
-  if (r.stale && stream_ticks_ > stale_after) {
-    if (link_.quietAsLongAsTheSensor()) return fail(link_.silenceMessage());
-    char buf[160];
-    if (r.valid) {
-      std::snprintf(buf, sizeof buf, "F/T sensor stale: no new sample for %u periods (last counter %u)", r.age_ticks,
-                    static_cast<unsigned>(r.counter));
-    } else {
-      std::snprintf(buf, sizeof buf, "F/T sensor stale: no sample %ld periods after the stream start", stream_ticks_);
+void CanRig::quickStop() {
+  if (!master_.faulted()) {
+    const io::MasterPhase ph = master_.phase();
+    if (ph == io::MasterPhase::kResetting || ph == io::MasterPhase::kConfiguring ||
+        ph == io::MasterPhase::kStarting || ph == io::MasterPhase::kEnabling) {
+      master_.abort();  // no drive may be enabled after the fault (quick stop cannot reach them yet)
     }
-    return fail(buf);
   }
-  return true;
+  master_.quickStop();
 }
 
-model::FtSample CanRig::sample() const {
-  const io::FtReading r = link_.sensor().latest();
-  model::FtSample s;
+void CanRig::reset(double t_s) {
+  in_.fault = rig::RigFault{};
+  bus_fault_[0] = '\0';
+  stats_.quiet_periods = 0;
+  streaming_ = false;  // the owner restarts the stream once the drives are operational again
+  have_hold_ = false;
+  if (master_.faulted() || master_.phase() == io::MasterPhase::kQuickStop) master_.faultReset();
+  activated_s_ = t_s;
+}
+
+void CanRig::shutdown() { master_.disable(); }
+
+rig::DrivePhase CanRig::phase() const {
+  if (in_.fault.active() || master_.faulted()) return rig::DrivePhase::kFaulted;
+  switch (master_.phase()) {
+    case io::MasterPhase::kIdle: return rig::DrivePhase::kOff;
+    case io::MasterPhase::kOperational: return rig::DrivePhase::kOperational;
+    case io::MasterPhase::kQuickStop: return rig::DrivePhase::kStopped;
+    case io::MasterPhase::kFaulted: return rig::DrivePhase::kFaulted;
+    default: return rig::DrivePhase::kBooting;
+  }
+}
+
+void CanRig::latch(const rig::RigFault& fault) {
+  if (!in_.fault.active()) in_.fault = fault;
+}
+
+void CanRig::masterFault(rig::RigFault& f) const {
+  const io::MasterFault& mf = master_.fault();
+  f.kind = rig::RigFaultKind::kDrive;
+  f.index = mf.drive;
+  f.value = static_cast<double>(mf.code);
+  std::snprintf(f.text, sizeof f.text, "drive: drive %d (node 0x%02X) %s, code 0x%04X, statusword 0x%04X",
+                mf.drive + 1, mf.node, io::toString(mf.kind), static_cast<unsigned>(mf.code), mf.statusword);
+}
+
+const rig::RigInput& CanRig::read(double t_s) {
+  sensor_.tick();
+  const int frames = drain() + frames_pending_;
+  frames_pending_ = 0;
+  const bool operational = master_.operational();
+  stats_.quiet_periods = frames > 0 || !operational ? 0 : stats_.quiet_periods + 1;
+  const auto stale_after = static_cast<std::uint64_t>(std::max(can_.sensor.stale_after_periods, 1));
+
+  in_.t_s = t_s;
+  const io::FtReading r = sensor_.latest();
+  rig::SensorReading& s = in_.sensor;
   s.wrench_in_S = r.wrench_in_S;
+  for (std::size_t i = 0; i < 6; ++i) s.raw[i] = r.raw[i];
   s.counter = r.counter;
-  s.saturated = r.saturated;
+  s.status = r.status;
   s.valid = r.valid;
-  return s;
+  // New since the previous read(): a sample that arrived while endCycle() waited counts too.
+  const std::uint64_t samples = sensor_.stats().samples;
+  s.fresh = r.valid && samples != samples_at_read_;
+  samples_at_read_ = samples;
+  s.saturated = r.saturated;
+  s.age_ticks = r.age_ticks;
+  s.timestamp_ns = r.timestamp_ns;
+  const rig::RigFault sensor_fault = supervisor_.check(s, streaming_);
+
+  if (!in_.fault.active()) {
+    rig::RigFault f;
+    if (bus_fault_[0] != '\0') {
+      f.kind = rig::RigFaultKind::kBus;
+      std::snprintf(f.text, sizeof f.text, "bus: %s", bus_fault_);
+    } else if (stats_.quiet_periods > stale_after ||
+               (sensor_fault.kind == rig::RigFaultKind::kSensorStale && stats_.quiet_periods + 1 >= stale_after)) {
+      // A stale sensor whose silence every bus shares: the cause is the bus (the tick that went
+      // quiet still carried the TPDOs of its round, hence the + 1).
+      f.kind = rig::RigFaultKind::kBus;
+      f.value = static_cast<double>(stats_.quiet_periods);
+      f.limit = static_cast<double>(stale_after);
+      std::snprintf(f.text, sizeof f.text, "bus: silence, no frame from the rig for %llu periods",
+                    static_cast<unsigned long long>(stats_.quiet_periods));
+    } else if (master_.faulted()) {
+      masterFault(f);
+    } else if (activated_ && !operational && master_.phase() != io::MasterPhase::kQuickStop &&
+               t_s - activated_s_ > options_.boot_timeout_s) {
+      f.kind = rig::RigFaultKind::kDrive;
+      f.value = t_s - activated_s_;
+      f.limit = options_.boot_timeout_s;
+      std::snprintf(f.text, sizeof f.text, "drive: drives not operational %.2f s after the boot started (phase %s)",
+                    options_.boot_timeout_s, io::toString(master_.phase()));
+    } else if (sensor_fault.active()) {
+      f = sensor_fault;
+    }
+    if (f.active()) latch(f);
+  }
+  if (operational && !in_.fault.active() && stats_.boot_s == 0.0) stats_.boot_s = t_s - activated_s_;
+
+  in_.leg_actual_m = master_.actualLengths();
+  for (int i = 0; i < model::kNumLegs; ++i)
+    in_.statusword[static_cast<std::size_t>(i)] = master_.feedback(i).statusword;
+  in_.drives = phase();
+  in_.streaming = streaming_;
+  const auto& ss = sensor_.stats();
+  in_.counters.sensor_samples = ss.samples;
+  in_.counters.sensor_malformed = ss.malformed_frames;
+  in_.counters.sensor_missed = ss.missed_samples;
+  in_.counters.unknown_frames = stats_.unknown_frames;
+  in_.counters.cycles = stats_.cycles;
+  return in_;
+}
+
+void CanRig::write(double t_s, const model::LegVector* targets_m) {
+  syncs_before_write_ = master_.syncCount();
+  master_.step(t_s);
+  if (!master_.operational()) return;
+  if (targets_m != nullptr) {
+    hold_m_ = *targets_m;
+    have_hold_ = true;
+  } else if (!have_hold_ && master_.actualLengths().allFinite()) {
+    hold_m_ = master_.actualLengths();  // just enabled: hold where the legs are
+    have_hold_ = true;
+  }
+  if (have_hold_) master_.writeTargets(hold_m_);
+}
+
+bool CanRig::endCycle() {
+  ++stats_.cycles;
+  if (!lockstep_ || master_.syncCount() == syncs_before_write_) {
+    frames_pending_ += drain();
+    return true;
+  }
+  const std::uint64_t round = last_ack_round_ + 1;
+  const auto t0 = Clock::now();
+  int frames = 0;
+  for (;;) {
+    frames += drain();
+    if (ack_seen_ && last_ack_round_ >= round) {
+      frames += drain();  // whatever the rig sent just before its acknowledgement
+      frames_pending_ += frames;
+      return true;
+    }
+    const double left = options_.ack_timeout_s - secondsSince(t0);
+    if (left <= 0.0) {
+      std::snprintf(why_, sizeof why_, "lockstep: the virtual rig did not acknowledge SYNC round %llu within %.1f s",
+                    static_cast<unsigned long long>(round), options_.ack_timeout_s);
+      frames_pending_ += frames;
+      return false;
+    }
+    waiter_.wait(left);
+  }
 }
 
 }  // namespace dockhil::hil

@@ -171,6 +171,7 @@ struct SpacecraftPair::Impl {
   long reinits = 0;
 
   char last_error[512] = {0};
+  char step_error[768] = {0};  ///< why the last step() failed (fixed buffer: no allocation)
 
   Impl(const BodyParams& a, const BodyParams& p, const DynamicsOptions& o)
       : params1(a), params2(p), body1(validateBody(a, "active")), body2(validateBody(p, "passive")), options(o) {
@@ -266,15 +267,22 @@ struct SpacecraftPair::Impl {
   }
 
   void reinit() {
+    check(reinitNoThrow(), "CVodeReInit");
+  }
+
+  int reinitNoThrow() noexcept {
     long nst = 0;
     long nfe = 0;
     CVodeGetNumSteps(cvode, &nst);
     CVodeGetNumRhsEvals(cvode, &nfe);
     steps_done += nst;
     rhs_done += nfe;
-    check(CVodeReInit(cvode, t, y), "CVodeReInit");
-    ++reinits;
-    need_reinit = false;
+    const int flag = CVodeReInit(cvode, t, y);
+    if (flag >= 0) {
+      ++reinits;
+      need_reinit = false;
+    }
+    return flag;
   }
 
   /// Renormalises both quaternions if they drifted; returns true if the state was changed.
@@ -292,10 +300,16 @@ struct SpacecraftPair::Impl {
     return changed;
   }
 
-  void step(double dt, const Wrench& w) {
-    if (!std::isfinite(dt) || dt <= 0.0) throw DynamicsError("SpacecraftPair::step: dt must be finite and > 0");
+  StepStatus step(double dt, const Wrench& w) noexcept {
+    if (!std::isfinite(dt) || dt <= 0.0) {
+      std::snprintf(step_error, sizeof step_error, "SpacecraftPair::step: dt = %g s must be finite and > 0", dt);
+      return StepStatus::kBadStep;
+    }
     if (!w.force_N.allFinite() || !w.torque_Nm.allFinite()) {
-      throw DynamicsError("SpacecraftPair::step: contact wrench is not finite");
+      std::snprintf(step_error, sizeof step_error,
+                    "SpacecraftPair::step: contact wrench is not finite (F %g %g %g N, T %g %g %g N m)", w.force_N.x(),
+                    w.force_N.y(), w.force_N.z(), w.torque_Nm.x(), w.torque_Nm.y(), w.torque_Nm.z());
+      return StepStatus::kNonFiniteInput;
     }
     last_error[0] = '\0';
     double* yd = N_VGetArrayPointer(y);
@@ -306,22 +320,45 @@ struct SpacecraftPair::Impl {
       wrench = w;
       need_reinit = true;  // zero-order-hold input jumps: restart the multistep history
     }
-    if (need_reinit) reinit();
+    int flag = 0;
+    if (need_reinit) flag = reinitNoThrow();
 
     const double t_out = t + dt;
-    int flag = CVodeSetStopTime(cvode, t_out);
+    if (flag >= 0) flag = CVodeSetStopTime(cvode, t_out);
     sunrealtype t_ret = t;
     if (flag >= 0) flag = CVode(cvode, t_out, y, &t_ret, CV_NORMAL);
     if (flag < 0) {
-      // Leave the pair exactly as it was before the failed step.
-      const DynamicsError err = error(flag, "CVode", t_ret);
+      // Leave the pair exactly as it was before the failed step; the text goes to a fixed buffer.
+      std::snprintf(step_error, sizeof step_error, "SpacecraftPair: CVode failed with %s (%d) at t = %.9g s%s%s",
+                    flagName(flag), flag, static_cast<double>(t_ret), last_error[0] != '\0' ? ": " : "", last_error);
       for (int i = 0; i < kStateSize; ++i) yd[i] = saved[static_cast<std::size_t>(i)];
       wrench = saved_wrench;
       need_reinit = true;
-      throw err;
+      return StepStatus::kSolverFailure;
     }
     t = t_out;  // CVODE returns exactly at tstop
     if (renormalise()) need_reinit = true;
+    step_error[0] = '\0';
+    return StepStatus::kOk;
+  }
+
+  /// CVODE return flags by name without SUNDIALS' malloc'ed CVodeGetReturnFlagName.
+  static const char* flagName(int flag) noexcept {
+    switch (flag) {
+      case CV_TOO_MUCH_WORK: return "CV_TOO_MUCH_WORK";
+      case CV_TOO_MUCH_ACC: return "CV_TOO_MUCH_ACC";
+      case CV_ERR_FAILURE: return "CV_ERR_FAILURE";
+      case CV_CONV_FAILURE: return "CV_CONV_FAILURE";
+      case CV_RHSFUNC_FAIL: return "CV_RHSFUNC_FAIL";
+      case CV_FIRST_RHSFUNC_ERR: return "CV_FIRST_RHSFUNC_ERR";
+      case CV_REPTD_RHSFUNC_ERR: return "CV_REPTD_RHSFUNC_ERR";
+      case CV_UNREC_RHSFUNC_ERR: return "CV_UNREC_RHSFUNC_ERR";
+      case CV_NLS_FAIL: return "CV_NLS_FAIL";
+      case CV_MEM_NULL: return "CV_MEM_NULL";
+      case CV_ILL_INPUT: return "CV_ILL_INPUT";
+      case CV_TOO_CLOSE: return "CV_TOO_CLOSE";
+      default: return "CV_FAILURE";
+    }
   }
 
   void reset(double t0, const BodyState& a, const BodyState& p) {
@@ -391,7 +428,20 @@ void SpacecraftPair::reset(double t_s, const BodyState& active, const BodyState&
   impl_->reset(t_s, active, passive);
 }
 
-void SpacecraftPair::step(double dt_s, const Wrench& contact_on_active_in_A) { impl_->step(dt_s, contact_on_active_in_A); }
+StepStatus SpacecraftPair::step(double dt_s, const Wrench& contact_on_active_in_A) noexcept {
+  return impl_->step(dt_s, contact_on_active_in_A);
+}
+const char* SpacecraftPair::stepError() const noexcept { return impl_->step_error; }
+
+const char* toString(StepStatus s) noexcept {
+  switch (s) {
+    case StepStatus::kOk: return "ok";
+    case StepStatus::kBadStep: return "bad_step";
+    case StepStatus::kNonFiniteInput: return "non_finite_input";
+    case StepStatus::kSolverFailure: return "solver_failure";
+  }
+  return "unknown";
+}
 
 double SpacecraftPair::time() const { return impl_->t; }
 BodyState SpacecraftPair::active() const { return toBodyState(N_VGetArrayPointer(impl_->y)); }

@@ -7,7 +7,7 @@
 
 #include "dockhil/config/rig_config.h"
 #include "dockhil/hil/can_rig.h"
-#include "dockhil/validation/validation_run.h"
+#include "dockhil/config/rig_config.h"
 #include "dockhil/vrig/virtual_rig.h"
 
 namespace dockhil::testing {
@@ -40,7 +40,7 @@ struct MemoryRig {
       exec_ports.push_back(&buses.back()->addPort("exec-" + b.interface));
       rig_ports.push_back(&buses.back()->addPort("rig-" + b.interface));
     }
-    rig = std::make_unique<vrig::VirtualRig>(cfg, *kin, rig_ports, validation::scenarioStartPose(cfg, *kin));
+    rig = std::make_unique<vrig::VirtualRig>(cfg, *kin, rig_ports, config::scenarioStartPose(cfg, *kin));
     for (const auto& f : faults) rig->schedule(f);
     rig->powerOn();
     waiter.rig = rig.get();

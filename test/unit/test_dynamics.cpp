@@ -495,26 +495,25 @@ TEST(SpacecraftPair, RejectsBadParameters) {
   EXPECT_THROW(SpacecraftPair(BodyParams{}, BodyParams{}, bad_opts), DynamicsError);
 }
 
-TEST(SpacecraftPair, SolverFailureThrowsAndKeepsState) {
+TEST(SpacecraftPair, SolverFailureIsAValueAndKeepsState) {
   DynamicsOptions opts;
   opts.max_steps_per_tick = 20;  // enough for a 1 ms tick, far too few for 10 s
   const Scenario s = contactScenario();
   SpacecraftPair pair(s.a, s.p, opts);
   pair.reset(1.0, s.sa, s.sp);
-  try {
-    pair.step(10.0, contactWrench(0.0));
-    ADD_FAILURE() << "expected CV_TOO_MUCH_WORK";
-  } catch (const DynamicsError& e) {
-    EXPECT_NE(std::string(e.what()).find("CV_TOO_MUCH_WORK"), std::string::npos) << e.what();
-  }
+  EXPECT_EQ(pair.step(10.0, contactWrench(0.0)), StepStatus::kSolverFailure);
+  EXPECT_NE(std::string(pair.stepError()).find("CV_TOO_MUCH_WORK"), std::string::npos) << pair.stepError();
   EXPECT_EQ(pair.time(), 1.0);
   EXPECT_EQ(pair.active().position_m, s.sa.position_m);
-  EXPECT_THROW(pair.step(-1.0, Wrench{}), DynamicsError);
+  EXPECT_EQ(pair.step(-1.0, Wrench{}), StepStatus::kBadStep);
   Wrench bad;
   bad.force_N.x() = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_THROW(pair.step(kDt, bad), DynamicsError);
+  EXPECT_EQ(pair.step(kDt, bad), StepStatus::kNonFiniteInput);
+  EXPECT_NE(std::string(pair.stepError()).find("not finite"), std::string::npos) << pair.stepError();
+  EXPECT_EQ(pair.time(), 1.0);
   // Still usable afterwards.
-  pair.step(kDt, Wrench{});
+  EXPECT_EQ(pair.step(kDt, Wrench{}), StepStatus::kOk);
+  EXPECT_STREQ(pair.stepError(), "");
   EXPECT_NEAR(pair.time(), 1.0 + kDt, 1e-15);
 }
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dockhil/exec/executive.h"
+#include "dockhil/hil/can_rig.h"
 #include "dockhil/validation/analysis.h"
 #include "support/memory_rig.h"
 
@@ -40,6 +41,11 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace dockhil::exec {
 namespace {
 
+using telemetry::TelemetryEvent;
+using telemetry::TelemetrySample;
+
+model::LegVector legs(const std::array<double, 6>& a) { return Eigen::Map<const model::LegVector>(a.data()); }
+
 /// Records what the tick hands to telemetry (preallocated: the sink must not allocate either).
 class RecordingSink final : public TelemetrySink {
  public:
@@ -48,70 +54,73 @@ class RecordingSink final : public TelemetrySink {
     velocity_.reserve(capacity);
     events_.reserve(256);
   }
-  void onTick(const TickRecord& r) noexcept override {
+  void onTick(const TelemetrySample& r) noexcept override {
     last_ = r;
-    if (r.state == State::kRunning && force_.size() < force_.capacity()) {
-      force_.push_back(-r.wrench_in_A.force_N.z());
-      velocity_.push_back(r.relative.twist_in_A.linear_mps.z());
+    const bool running = telemetry::textView(r.state.name) == "running";
+    if (running && force_.size() < force_.capacity()) {
+      force_.push_back(-r.wrench.force_N[2]);
+      velocity_.push_back(r.spacecraft.rel_linear_mps[2]);
       if (run_t0_ < 0.0) run_t0_ = r.t_s;
     }
-    if (!r.leg_target_m.allFinite()) return;  // nothing commanded yet
+    const model::LegVector target = legs(r.platform.leg_target_m);
+    if (!target.allFinite()) return;  // nothing commanded yet
     for (int i = 0; i < model::kNumLegs; ++i) {
-      min_target_[i] = std::min(min_target_[i], r.leg_target_m[i]);
-      max_target_[i] = std::max(max_target_[i], r.leg_target_m[i]);
+      min_target_[i] = std::min(min_target_[i], target[i]);
+      max_target_[i] = std::max(max_target_[i], target[i]);
     }
     if (n_targets_ >= 2) {
       const double T = r.t_s - t_prev_;
-      const model::LegVector acc = (r.leg_target_m - 2.0 * prev1_ + prev2_) / (T * T);
+      const model::LegVector acc = (target - 2.0 * prev1_ + prev2_) / (T * T);
       const double a = acc.cwiseAbs().maxCoeff();
-      const bool run_in = r.state == State::kRunning && r.t_s - run_t0_ < 0.02;
+      const bool run_in = running && r.t_s - run_t0_ < 0.02;
       if (a > max_accel_ && !run_in) {
         max_accel_ = a;
         max_accel_t_ = r.t_s;
-        max_accel_state_ = r.state;
+        telemetry::copyText(max_accel_state_, telemetry::textView(r.state.name));
       }
     }
     prev2_ = prev1_;
-    prev1_ = r.leg_target_m;
+    prev1_ = target;
     t_prev_ = r.t_s;
     ++n_targets_;
   }
   model::LegVector prev1_ = model::LegVector::Zero(), prev2_ = model::LegVector::Zero();
   double t_prev_ = 0.0, max_accel_ = 0.0, max_accel_t_ = 0.0;
-  State max_accel_state_ = State::kConnect;
+  std::array<char, 32> max_accel_state_{};
   int n_targets_ = 0;
-  void onEvent(const EventRecord& e) noexcept override {
+  void onEvent(const TelemetryEvent& e) noexcept override {
     if (events_.size() < events_.capacity()) events_.push_back(e);
   }
-  TickRecord last_;
+  TelemetrySample last_;
   std::vector<double> force_, velocity_;
   double run_t0_ = -1.0;
-  std::vector<EventRecord> events_;
+  std::vector<TelemetryEvent> events_;
   model::LegVector min_target_ = model::LegVector::Constant(1e9), max_target_ = model::LegVector::Constant(-1e9);
-  [[nodiscard]] bool hasEvent(const char* code) const {
+  [[nodiscard]] const TelemetryEvent* findEvent(const char* code) const {
     for (const auto& e : events_)
-      if (std::string(e.code) == code) return true;
-    return false;
+      if (telemetry::textView(e.code) == code) return &e;
+    return nullptr;
   }
+  [[nodiscard]] bool hasEvent(const char* code) const { return findEvent(code) != nullptr; }
 };
 
 struct Session : dockhil::testing::MemoryRig {
-  hil::CanLink link;
+  hil::CanRig can;
   RecordingSink sink{20000};
   Executive exec;
-  int frames = 0;
+  TickStamp stamp;
   explicit Session(const std::vector<std::string>& overrides = {}, const std::vector<vrig::Fault>& faults = {})
-      : MemoryRig(overrides, faults), link(cfg.can, exec_ports, waiter, options), exec(cfg, *kin, link, &sink) {
-    EXPECT_TRUE(link.connect()) << link.failure();
+      : MemoryRig(overrides, faults), can(cfg.can, exec_ports, waiter, options), exec(cfg, *kin, can, &sink) {
+    can.configure();
   }
   /// One lockstep period: the tick, then the rig's acknowledgement of its SYNC round.
   void step(bool count_allocs = false) {
-    const std::uint64_t syncs = link.master().syncCount();
+    ++stamp.loop_ticks;
     g_count_allocs = count_allocs;
-    exec.tick(frames);
+    exec.tick(stamp);
+    exec.publish(1.0);
     g_count_allocs = false;
-    frames = link.finishTick(syncs);
-    ASSERT_GE(frames, 0) << link.failure();
+    ASSERT_TRUE(can.endCycle()) << can.why();
   }
   /// Ticks until `done` or `max_ticks`.
   template <class Pred>
@@ -132,7 +141,7 @@ TEST(Executive, AWholeSessionGoesThroughEveryStateAndReplicatesTheContact) {
   Session s;
   const long ticks = s.runToEnd();
   std::printf("max leg target acceleration %.3f m/s^2 at t = %.3f s (%s)\n", s.sink.max_accel_, s.sink.max_accel_t_,
-              toString(s.sink.max_accel_state_));
+              s.sink.max_accel_state_.data());
   ASSERT_EQ(s.exec.state(), State::kDone) << s.exec.fault().text << " after " << ticks << " ticks";
   for (State st : {State::kConnect, State::kHome, State::kTare, State::kReady, State::kArmed, State::kRunning,
                    State::kStopping, State::kDone})
@@ -211,7 +220,13 @@ TEST_P(ExecutiveFault, EndsInFaultWithItsCauseAndTheLegsInsideTheStroke) {
   ASSERT_EQ(s.exec.state(), State::kFault);
   EXPECT_EQ(s.exec.fault().cause, c.cause) << s.exec.fault().text;
   EXPECT_NE(std::string(s.exec.fault().text).find(c.text), std::string::npos) << s.exec.fault().text;
-  EXPECT_TRUE(s.sink.hasEvent(toString(c.cause))) << "the fault is published as an event";
+  const TelemetryEvent* e = s.sink.findEvent(toString(c.cause));
+  ASSERT_NE(e, nullptr) << "the fault is published as an event";
+  // The event carries the fault's values, and the state record its cause.
+  ASSERT_GE(e->n_values, 2u);
+  EXPECT_EQ(e->values[0], s.exec.fault().value);
+  EXPECT_EQ(e->values[1], s.exec.fault().limit);
+  EXPECT_EQ(telemetry::textView(s.sink.last_.state.fault_cause), std::string(s.exec.fault().text));
   // Latched: 300 more ticks stay in fault, the legs stop and stay inside the stroke.
   const model::LegVector before = s.rig->legLengths();
   for (int k = 0; k < 300; ++k) s.step();
@@ -321,9 +336,10 @@ TEST(Executive, ShutdownAtTheEndDisablesEveryDrive) {
 TEST(Executive, OverrunStreakLatchesAFault) {
   Session s;
   s.runUntil([&] { return s.exec.state() == State::kRunning; }, 20000);
-  LoopFigures f;
-  f.consecutive_overruns = s.cfg.executive.safety.overrun_fault_streak;
-  s.exec.reportLoop(f);
+  s.stamp.consecutive_overruns = s.cfg.executive.safety.overrun_fault_streak - 1;
+  s.step();
+  EXPECT_EQ(s.exec.state(), State::kRunning) << "one below the streak limit";
+  s.stamp.consecutive_overruns = s.cfg.executive.safety.overrun_fault_streak;
   s.step();
   EXPECT_EQ(s.exec.state(), State::kFault);
   EXPECT_EQ(s.exec.fault().cause, FaultCause::kOverrun) << s.exec.fault().text;

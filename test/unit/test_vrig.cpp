@@ -19,13 +19,39 @@
 namespace dockhil {
 namespace {
 
-/// The memory rig with the validation run's CanRig on the executive's side.
+/// The memory rig with the executive's CanRig on the executive's side.
 struct Bench : testing::MemoryRig {
   std::unique_ptr<hil::CanRig> link;
+  double t = 0.0;
   explicit Bench(const std::vector<std::string>& overrides = {}, const std::vector<vrig::Fault>& faults = {})
-      : MemoryRig(overrides, faults), link(std::make_unique<hil::CanRig>(cfg, exec_ports, waiter, options)) {}
-  validation::RunResult run(bool series = false) { return validation::runValidation(cfg, *kin, *link, series); }
+      : MemoryRig(overrides, faults), link(std::make_unique<hil::CanRig>(cfg.can, exec_ports, waiter, options)) {}
+  validation::RunResult run(bool series = false) {
+    link->configure();
+    return validation::runValidation(cfg, *kin, *link, series);
+  }
   validation::RunResult inProcess() const { return validation::runValidation(cfg, *kin, false); }
+  /// One period through the rig interface, as the loop runs it; false on a rig fault.
+  bool step(const model::LegVector* targets) {
+    t += cfg.period_s;
+    const rig::RigInput& in = link->read(t);
+    if (in.fault.active()) return false;
+    link->write(t, targets);
+    return link->endCycle();
+  }
+  /// Handshake, boot to Operation Enabled (holding the legs where they are), stream start.
+  bool boot() {
+    link->configure();
+    link->activate(t);
+    for (int k = 0; k < 5000; ++k) {
+      if (!step(nullptr)) return false;
+      if (link->read(t).drives == rig::DrivePhase::kOperational) {
+        link->startSensor(t);
+        return true;
+      }
+    }
+    return false;
+  }
+  [[nodiscard]] const char* why() { return link->read(t).fault.text; }
 };
 
 double relDiff(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-300); }
@@ -58,9 +84,9 @@ TEST(VirtualRig, AdvancesOnePeriodWhenEveryDriveBusHasItsSync) {
 
 TEST(CanRig, BootsSixDrivesToOperationEnabledAndFollowsATrajectory) {
   Bench b;
-  const model::Pose top0 = validation::scenarioStartPose(b.cfg, *b.kin);
+  const model::Pose top0 = config::scenarioStartPose(b.cfg, *b.kin);
   const model::LegVector legs0 = b.kin->inverse(top0);
-  ASSERT_TRUE(b.link->prepare(top0, legs0)) << b.link->failure();
+  ASSERT_TRUE(b.boot()) << b.why();
   for (int i = 0; i < model::kNumLegs; ++i) {
     const io::EmulatedDrive& d = b.rig->drive(i);
     EXPECT_EQ(d.state(), io::Cia402State::kOperationEnabled) << "drive " << i + 1;
@@ -80,10 +106,10 @@ TEST(CanRig, BootsSixDrivesToOperationEnabledAndFollowsATrajectory) {
     const double t = k * b.cfg.period_s;
     model::LegVector target = legs0;
     for (int i = 0; i < model::kNumLegs; ++i) target[i] += 1e-3 * std::sin(2 * M_PI * 2.0 * t);
-    ASSERT_TRUE(b.link->step(t, target)) << b.link->failure();
+    ASSERT_TRUE(b.step(&target)) << b.why();
     if (k > 500) {
       // The leg lags the target: compare with the target ~phase lag earlier (tolerance 0.1 mm).
-      const model::LegVector actual = b.link->legLengths();
+      const model::LegVector actual = b.link->master().actualLengths();
       for (int i = 0; i < model::kNumLegs; ++i) max_err = std::max(max_err, std::abs(actual[i] - target[i]));
     }
   }
@@ -91,9 +117,9 @@ TEST(CanRig, BootsSixDrivesToOperationEnabledAndFollowsATrajectory) {
   EXPECT_GT(max_err, 1e-6) << "the legs cannot follow without any lag";
   // Back to the start lengths and settled: the rig's true leg lengths, the TPDO1 position actual
   // and the target agree to the quantisation (one count, 1e-7 m).
-  for (int k = 0; k < 300; ++k) ASSERT_TRUE(b.link->step((n + k) * b.cfg.period_s, legs0)) << b.link->failure();
+  for (int k = 0; k < 300; ++k) ASSERT_TRUE(b.step(&legs0)) << b.why();
   const model::LegVector rig_legs = b.rig->legLengths();
-  const model::LegVector reported = b.link->legLengths();
+  const model::LegVector reported = b.link->master().actualLengths();
   for (int i = 0; i < model::kNumLegs; ++i) {
     EXPECT_NEAR(rig_legs[i], reported[i], 1.01e-7);
     EXPECT_NEAR(reported[i], legs0[i], 1.01e-7);
@@ -118,11 +144,13 @@ TEST(CanRig, ValidationOverCanReproducesTheInProcessRun) {
               over_can.metrics.rebound, over_can.metrics.wnc_radps, local.metrics.rebound, local.metrics.wnc_radps,
               relDiff(over_can.metrics.rebound, local.metrics.rebound),
               relDiff(over_can.metrics.wnc_radps, local.metrics.wnc_radps), b.link->stats().boot_s);
-  EXPECT_LE(relDiff(over_can.metrics.rebound, local.metrics.rebound), 1e-6)
+  // One code path (the executive on a rig): the two rigs differ only in the bus between them.
+  EXPECT_LE(relDiff(over_can.metrics.rebound, local.metrics.rebound), 1e-9)
       << over_can.metrics.rebound << " vs " << local.metrics.rebound;
-  EXPECT_LE(relDiff(over_can.metrics.wnc_radps, local.metrics.wnc_radps), 1e-6)
+  EXPECT_LE(relDiff(over_can.metrics.wnc_radps, local.metrics.wnc_radps), 1e-9)
       << over_can.metrics.wnc_radps << " vs " << local.metrics.wnc_radps;
-  EXPECT_LE(relDiff(over_can.metrics.peak_force_N, local.metrics.peak_force_N), 1e-6);
+  EXPECT_LE(relDiff(over_can.metrics.peak_force_N, local.metrics.peak_force_N), 1e-9);
+  EXPECT_EQ(over_can.tare_samples, local.tare_samples);
   // The tare went through the CAN encoding (0.02 N counts) and gives the same bias.
   EXPECT_NEAR((over_can.tare_bias_in_S.asVector() - local.tare_bias_in_S.asVector()).norm(), 0.0, 1e-9);
   EXPECT_EQ(b.link->stats().unknown_frames, 0u);
@@ -133,8 +161,7 @@ TEST(CanRig, ValidationOverCanReproducesTheInProcessRun) {
 /// can be placed at a chosen experiment time.
 double streamStart() {
   Bench b;
-  const model::Pose top0 = validation::scenarioStartPose(b.cfg, *b.kin);
-  EXPECT_TRUE(b.link->prepare(top0, b.kin->inverse(top0)));
+  EXPECT_TRUE(b.boot());
   b.rig->poll();  // handle the start command
   return b.rig->stats().stream_started_s;
 }
@@ -167,14 +194,14 @@ TEST_P(FaultEndsTheRun, WithTheRightCause) {
 
 INSTANTIATE_TEST_SUITE_P(
     Faults, FaultEndsTheRun,
-    ::testing::Values(FaultCase{"sensor-drop@0.25", "F/T sensor stale"},
-                      FaultCase{"sensor-freeze@0.25", "F/T sensor stale"},
-                      FaultCase{"sensor-corrupt@0.25", "F/T sensor stale"},
-                      FaultCase{"sensor-saturate@0.25", "F/T sensor saturated"},
+    ::testing::Values(FaultCase{"sensor-drop@0.25", "sensor_stale: no new F/T sample"},
+                      FaultCase{"sensor-freeze@0.25", "sensor_stale: no new F/T sample"},
+                      FaultCase{"sensor-corrupt@0.25", "sensor_stale: no new F/T sample"},
+                      FaultCase{"sensor-saturate@0.25", "sensor_saturated: overload bit set"},
                       FaultCase{"drive-emcy@0.25:3", "drive 3"},
                       FaultCase{"heartbeat-stop@0.25:2", "drive 2"},
                       FaultCase{"drive-jam@0.25:4", "drive 4"},
-                      FaultCase{"silent@0.25", "bus silence"}));
+                      FaultCase{"silent@0.25", "bus: silence"}));
 
 TEST(CanRig, EmcyNamesTheCodeAndHeartbeatLossNamesItself) {
   const double t0 = streamStart();
@@ -205,20 +232,24 @@ TEST(CanRig, EmcyNamesTheCodeAndHeartbeatLossNamesItself) {
   }
 }
 
-/// Forwards to the CAN rig and injects malformed frames on the executive's side before one step.
-class InjectingRig final : public validation::ValidationRig {
+/// Forwards to the CAN rig and injects malformed frames on the executive's side before one period.
+class InjectingRig final : public rig::RigInterface {
  public:
-  InjectingRig(Bench& b, long at_step) : b_(b), at_step_(at_step) {}
-  bool prepare(const model::Pose& top0, const model::LegVector& legs0) override {
-    return b_.link->prepare(top0, legs0);
+  InjectingRig(Bench& b, long at_cycle) : b_(b), at_cycle_(at_cycle) {}
+  void configure() override { b_.link->configure(); }
+  void activate(double t_s) override { b_.link->activate(t_s); }
+  void startSensor(double t_s) override { b_.link->startSensor(t_s); }
+  void quickStop() override { b_.link->quickStop(); }
+  void reset(double t_s) override { b_.link->reset(t_s); }
+  void shutdown() override { b_.link->shutdown(); }
+  const rig::RigInput& read(double t_s) override {
+    if (cycles_++ == at_cycle_) inject();
+    return b_.link->read(t_s);
   }
-  bool step(double t_s, const model::LegVector& legs) override {
-    if (steps_++ == at_step_) inject();
-    return b_.link->step(t_s, legs);
-  }
-  [[nodiscard]] model::FtSample sample() const override { return b_.link->sample(); }
-  [[nodiscard]] std::string failure() const override { return b_.link->failure(); }
-  [[nodiscard]] model::LegVector legLengths() const override { return b_.link->legLengths(); }
+  void write(double t_s, const model::LegVector* targets_m) override { b_.link->write(t_s, targets_m); }
+  [[nodiscard]] bool pacesLoop() const override { return b_.link->pacesLoop(); }
+  bool endCycle() override { return b_.link->endCycle(); }
+  [[nodiscard]] const char* why() const override { return b_.link->why(); }
 
  private:
   void inject() {
@@ -243,8 +274,8 @@ class InjectingRig final : public validation::ValidationRig {
     b_.buses[0]->inject(unknown);
   }
   Bench& b_;
-  long at_step_;
-  long steps_ = 0;
+  long at_cycle_;
+  long cycles_ = 0;
 };
 
 TEST(CanRig, MalformedFramesAreCountedAndIgnored) {
@@ -254,6 +285,7 @@ TEST(CanRig, MalformedFramesAreCountedAndIgnored) {
 
   Bench b;
   InjectingRig rig(b, 500);
+  rig.configure();
   const validation::RunResult r = validation::runValidation(b.cfg, *b.kin, rig, false);
   EXPECT_TRUE(r.passed) << r.failure;
   const auto& st = b.link->sensor().stats();
@@ -268,11 +300,14 @@ TEST(CanRig, MalformedFramesAreCountedAndIgnored) {
 TEST(CanRig, NoRigIsAClearErrorAfterTheConnectTimeout) {
   Bench b;
   b.waiter.rig = nullptr;  // nobody answers
-  const model::Pose top0 = validation::scenarioStartPose(b.cfg, *b.kin);
-  EXPECT_FALSE(b.link->prepare(top0, b.kin->inverse(top0)));
-  EXPECT_NE(b.link->failure().find("no lockstep acknowledgement from the virtual rig"), std::string::npos)
-      << b.link->failure();
-  EXPECT_NE(b.link->failure().find("vcan0"), std::string::npos) << "names the interfaces";
+  try {
+    b.link->configure();
+    ADD_FAILURE() << "configure() without a rig must throw";
+  } catch (const rig::RigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("no lockstep acknowledgement from the virtual rig"), std::string::npos) << what;
+    EXPECT_NE(what.find("vcan0"), std::string::npos) << "names the interfaces";
+  }
 }
 
 TEST(CanRig, FreeClockIsRefusedForTheValidationRun) {
@@ -304,6 +339,77 @@ TEST(Fault, ParsesSpecsAndRejectsBadOnes) {
   EXPECT_NE(message("sensor-delay@1:0").find("delay '0'"), std::string::npos);
   EXPECT_NE(message("silent@1:3").find("takes no argument"), std::string::npos);
   EXPECT_NE(message("silent@x").find("time 'x'"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dockhil
+
+namespace dockhil {
+namespace {
+
+/// Passes every call to a rig and keeps what read() gave the executive, tick by tick.
+class TappedRig final : public rig::RigInterface {
+ public:
+  explicit TappedRig(rig::RigInterface& inner) : inner_(inner) { inputs.reserve(8000); }
+  void configure() override { inner_.configure(); }
+  void activate(double t_s) override { inner_.activate(t_s); }
+  void startSensor(double t_s) override {
+    inner_.startSensor(t_s);
+    stream_started_at = inputs.size();
+  }
+  void quickStop() override { inner_.quickStop(); }
+  void reset(double t_s) override { inner_.reset(t_s); }
+  void shutdown() override { inner_.shutdown(); }
+  const rig::RigInput& read(double t_s) override {
+    const rig::RigInput& in = inner_.read(t_s);
+    inputs.push_back(in);
+    return in;
+  }
+  void write(double t_s, const model::LegVector* targets_m) override { inner_.write(t_s, targets_m); }
+  [[nodiscard]] bool pacesLoop() const override { return inner_.pacesLoop(); }
+  bool endCycle() override { return inner_.endCycle(); }
+  [[nodiscard]] const char* why() const override { return inner_.why(); }
+  std::vector<rig::RigInput> inputs;
+  std::size_t stream_started_at = 0;
+
+ private:
+  rig::RigInterface& inner_;
+};
+
+TEST(Rigs, TheCanAndThePlantRigGiveTheExecutiveIdenticalInputsForTheSamePlant) {
+  // The same experiment through the executive on both rigs; from the stream start on (the CAN
+  // rig's boot takes some periods the plant's does not), every tick's input must agree: the F/T
+  // sample (the plant's sensor quantises to the counts the CAN protocol carries), its freshness
+  // and counter, staleness, the measured legs (to one encoder count), the drives' phase.
+  Bench b;
+  b.link->configure();
+  TappedRig can(*b.link);
+  (void)validation::runValidation(b.cfg, *b.kin, can, false);
+  sim::PlantRig plant_rig(validation::plantRigParams(b.cfg), *b.kin, config::scenarioStartPose(b.cfg, *b.kin));
+  TappedRig plant(plant_rig);
+  (void)validation::runValidation(b.cfg, *b.kin, plant, false);
+
+  ASSERT_GT(can.stream_started_at, plant.stream_started_at) << "the CAN boot takes periods";
+  const std::size_t n = std::min(can.inputs.size() - can.stream_started_at, plant.inputs.size() - plant.stream_started_at);
+  ASSERT_GT(n, 2000u);
+  std::size_t fresh = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const rig::RigInput& c = can.inputs[can.stream_started_at + k];
+    const rig::RigInput& p = plant.inputs[plant.stream_started_at + k];
+    ASSERT_EQ(c.sensor.fresh, p.sensor.fresh) << "tick " << k << " after the stream start";
+    ASSERT_EQ(c.sensor.valid, p.sensor.valid) << k;
+    ASSERT_EQ(c.sensor.stale, p.sensor.stale) << k;
+    if (!c.sensor.valid) continue;
+    ASSERT_EQ(c.sensor.counter % 256, p.sensor.counter % 256) << k;
+    ASSERT_LE((c.sensor.wrench_in_S.asVector() - p.sensor.wrench_in_S.asVector()).cwiseAbs().maxCoeff(), 1e-9)
+        << "tick " << k << ": CAN " << c.sensor.wrench_in_S.asVector().transpose() << " plant "
+        << p.sensor.wrench_in_S.asVector().transpose();
+    ASSERT_LE((c.leg_actual_m - p.leg_actual_m).cwiseAbs().maxCoeff(), 1.01e-7) << k;
+    ASSERT_EQ(c.drives, p.drives) << k;
+    ASSERT_FALSE(c.fault.active()) << c.fault.text;
+    fresh += c.sensor.fresh ? 1 : 0;
+  }
+  EXPECT_GT(fresh, n - 5) << "one new sample per period";
 }
 
 }  // namespace

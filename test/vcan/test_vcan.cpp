@@ -61,21 +61,48 @@ struct VcanBench {
       rig_ports.push_back(sockets.back().get());
       pump.fds.push_back(pollfd{sockets.back()->fd(), POLLIN, 0});
     }
-    rig = std::make_unique<vrig::VirtualRig>(cfg, *kin, rig_ports, validation::scenarioStartPose(cfg, *kin));
+    rig = std::make_unique<vrig::VirtualRig>(cfg, *kin, rig_ports, config::scenarioStartPose(cfg, *kin));
     for (const auto& f : faults) rig->schedule(f);
     rig->powerOn();
     pump.rig = rig.get();
-    link = std::make_unique<hil::CanRig>(cfg, exec_ports, pump);
+    link = std::make_unique<hil::CanRig>(cfg.can, exec_ports, pump);
   }
+  double t = 0.0;
+  validation::RunResult run() {
+    link->configure();
+    return validation::runValidation(cfg, *kin, *link, false);
+  }
+  /// One period through the rig interface, as the loop runs it; false on a rig fault.
+  bool step(const model::LegVector* targets) {
+    t += cfg.period_s;
+    const rig::RigInput& in = link->read(t);
+    if (in.fault.active()) return false;
+    link->write(t, targets);
+    return link->endCycle();
+  }
+  /// Handshake, boot to Operation Enabled (holding the legs where they are), stream start.
+  bool boot() {
+    link->configure();
+    link->activate(t);
+    for (int k = 0; k < 5000; ++k) {
+      if (!step(nullptr)) return false;
+      if (link->read(t).drives == rig::DrivePhase::kOperational) {
+        link->startSensor(t);
+        return true;
+      }
+    }
+    return false;
+  }
+  [[nodiscard]] const char* why() { return link->read(t).fault.text; }
 };
 
 double relDiff(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-300); }
 
 TEST(Vcan, SixDrivesReachOperationEnabledFollowATrajectoryAndTheSensorDecodes) {
   VcanBench b;
-  const model::Pose top0 = validation::scenarioStartPose(b.cfg, *b.kin);
+  const model::Pose top0 = config::scenarioStartPose(b.cfg, *b.kin);
   const model::LegVector legs0 = b.kin->inverse(top0);
-  ASSERT_TRUE(b.link->prepare(top0, legs0)) << b.link->failure();
+  ASSERT_TRUE(b.boot()) << b.why();
   for (int i = 0; i < model::kNumLegs; ++i) {
     EXPECT_EQ(b.rig->drive(i).state(), io::Cia402State::kOperationEnabled) << "drive " << i + 1;
     EXPECT_EQ(b.rig->drive(i).modeDisplay(), io::kModeCyclicSynchronousPosition);
@@ -85,10 +112,10 @@ TEST(Vcan, SixDrivesReachOperationEnabledFollowATrajectoryAndTheSensorDecodes) {
   model::LegVector target = legs0;
   for (int k = 0; k < 800; ++k) {
     target[0] = legs0[0] + 5e-3 * std::min(1.0, k / 500.0);
-    ASSERT_TRUE(b.link->step(k * b.cfg.period_s, target)) << b.link->failure();
+    ASSERT_TRUE(b.step(&target)) << b.why();
   }
-  EXPECT_NEAR(b.link->legLengths()[0], legs0[0] + 5e-3, 2e-7);
-  EXPECT_NEAR(b.link->legLengths()[1], legs0[1], 2e-7);
+  EXPECT_NEAR(b.link->master().actualLengths()[0], legs0[0] + 5e-3, 2e-7);
+  EXPECT_NEAR(b.link->master().actualLengths()[1], legs0[1], 2e-7);
   const io::FtReading r = b.link->sensor().latest();
   EXPECT_TRUE(r.valid);
   EXPECT_FALSE(r.stale);
@@ -102,22 +129,22 @@ TEST(Vcan, SixDrivesReachOperationEnabledFollowATrajectoryAndTheSensorDecodes) {
 
 TEST(Vcan, ValidationClosedOverVcanReproducesTheInProcessRun) {
   VcanBench b;
-  const validation::RunResult can = validation::runValidation(b.cfg, *b.kin, *b.link, false);
+  const validation::RunResult can = b.run();
   const validation::RunResult local = validation::runValidation(b.cfg, *b.kin, false);
   ASSERT_TRUE(can.metrics.ok) << can.failure;
   EXPECT_TRUE(can.passed) << can.failure;
   std::printf("vcan: R %.12f wnc %.12f; in process: R %.12f wnc %.12f; rel. diff %.3g / %.3g\n",
               can.metrics.rebound, can.metrics.wnc_radps, local.metrics.rebound, local.metrics.wnc_radps,
               relDiff(can.metrics.rebound, local.metrics.rebound), relDiff(can.metrics.wnc_radps, local.metrics.wnc_radps));
-  EXPECT_LE(relDiff(can.metrics.rebound, local.metrics.rebound), 1e-6);
-  EXPECT_LE(relDiff(can.metrics.wnc_radps, local.metrics.wnc_radps), 1e-6);
+  EXPECT_LE(relDiff(can.metrics.rebound, local.metrics.rebound), 1e-9);
+  EXPECT_LE(relDiff(can.metrics.wnc_radps, local.metrics.wnc_radps), 1e-9);
   EXPECT_EQ(b.link->sensor().stats().missed_samples, 0u);
 }
 
 TEST(Vcan, DriveEmcyOverTheBusEndsTheRunNamingTheDrive) {
   vrig::Fault f = vrig::parseFault("drive-emcy@0.3:5");
   VcanBench b({f});
-  const validation::RunResult r = validation::runValidation(b.cfg, *b.kin, *b.link, false);
+  const validation::RunResult r = b.run();
   EXPECT_TRUE(r.rig_fault);
   EXPECT_EQ(b.link->master().fault().kind, io::MasterFaultKind::kEmergency) << r.failure;
   EXPECT_EQ(b.link->master().fault().drive, 4);
@@ -127,10 +154,10 @@ TEST(Vcan, DriveEmcyOverTheBusEndsTheRunNamingTheDrive) {
 TEST(Vcan, MalformedFramesFromAThirdNodeAreCountedAndIgnored) {
   VcanBench b;
   io::SocketCanPort intruder(b.cfg.can.buses[static_cast<std::size_t>(b.cfg.can.sensor_bus)].interface);
-  const model::Pose top0 = validation::scenarioStartPose(b.cfg, *b.kin);
+  const model::Pose top0 = config::scenarioStartPose(b.cfg, *b.kin);
   const model::LegVector legs0 = b.kin->inverse(top0);
-  ASSERT_TRUE(b.link->prepare(top0, legs0)) << b.link->failure();
-  for (int k = 0; k < 50; ++k) ASSERT_TRUE(b.link->step(k * b.cfg.period_s, legs0)) << b.link->failure();
+  ASSERT_TRUE(b.boot()) << b.why();
+  for (int k = 0; k < 50; ++k) ASSERT_TRUE(b.step(&legs0)) << b.why();
   io::CanFrame bad;
   bad.id = b.cfg.can.sensor.data_base_id;  // frame A, 5 bytes
   bad.len = 5;
@@ -139,7 +166,7 @@ TEST(Vcan, MalformedFramesFromAThirdNodeAreCountedAndIgnored) {
   unknown.id = 0x321;
   unknown.len = 1;
   ASSERT_TRUE(intruder.send(unknown));
-  for (int k = 50; k < 100; ++k) ASSERT_TRUE(b.link->step(k * b.cfg.period_s, legs0)) << b.link->failure();
+  for (int k = 50; k < 100; ++k) ASSERT_TRUE(b.step(&legs0)) << b.why();
   EXPECT_EQ(b.link->sensor().stats().malformed_frames, 1u);
   EXPECT_EQ(b.link->stats().unknown_frames, 1u);
   EXPECT_EQ(b.link->sensor().stats().missed_samples, 0u);

@@ -92,7 +92,7 @@ for key in ("rebound", "wnc_radps"):
 
 db = cantools.database.load_file(sys.argv[4], strict=True)
 line_re = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]+)#([0-9A-Fa-f]*)$")
-forces, tpdo = [], {n: [] for n in range(1, 7)}
+samples, tpdo = [], {n: [] for n in range(1, 7)}
 pending = None
 for line in open(sys.argv[3]):
     m = line_re.match(line.strip())
@@ -104,30 +104,40 @@ for line in open(sys.argv[3]):
     elif fid == 0x002 and len(data) == 8 and pending is not None:
         b = db.decode_message(fid, data)
         if b["Counter"] == pending["Counter"]:
-            forces.append(pending["Fz"])
+            samples.append((pending["Counter"], pending["Fz"]))
         pending = None
     elif 0x181 <= fid <= 0x186 and len(data) == 6:
         tpdo[fid - 0x180].append(db.decode_message(fid, data)["PositionActual"])
 
 series = can["series"]
 n_run = len(series["t_s"])
-n_tare = round(can["tare_s"] / can["period_s"])
 bias_z = can["tare_bias_in_S"][2]
-check(len(forces) >= n_tare + n_run - 1, f"{len(forces)} F/T samples decoded from the log (run used {n_tare} + {n_run})")
-# Tick k of the run uses sample n_tare - 1 + k (the newest after the previous SYNC round). The
+counters = series["sensor_counter"]
+check(len(samples) >= can["tare_samples"] + n_run, f"{len(samples)} F/T samples decoded from the log (the run used {can['tare_samples']} to tare + {n_run})")
+# The run's ticks used consecutive samples of the log: find where in the log (the counter
+# sequence, wrapping at 256, pins the offset to a few candidates) and compare every tick. The
 # reference config mounts S upside down in A (rpy pi,0,0): compression = Fz_S - bias, or its
 # negative for a sensor mounted the other way: one of the two must match every tick exactly.
-used = forces[n_tare - 1:n_tare - 1 + n_run]
 comp = series["compression_force_N"]
 best = None
-for sign in (1.0, -1.0):
-    err = max(abs(c - sign * (f - bias_z)) for c, f in zip(comp, used)) if len(used) == n_run else float("inf")
-    best = err if best is None else min(best, err)
-check(best is not None and best < 1e-6, f"cantools Fz - tare bias = dockhil's processed force on all {n_run} ticks (max diff {best:.3g} N)")
+for i0 in range(len(samples) - n_run + 1):
+    if samples[i0][0] != counters[0] % 256 or any(samples[i0 + k][0] != counters[k] % 256 for k in range(0, n_run, 97)):
+        continue
+    used = [f for _, f in samples[i0:i0 + n_run]]
+    for sign in (1.0, -1.0):
+        err = max(abs(c - sign * (f - bias_z)) for c, f in zip(comp, used))
+        best = err if best is None else min(best, err)
+check(best is not None and best < 1e-6, f"cantools Fz - tare bias = dockhil's processed force on all {n_run} ticks (max diff {best if best is not None else float('nan'):.3g} N)")
 for node in range(1, 7):
     legs = series["leg_m"][node - 1]
-    got = [c / 1e7 for c in tpdo[node][-n_run:]]
-    err = max(abs(a - b) for a, b in zip(got, legs)) if len(got) == n_run else float("inf")
+    got = [c / 1e7 for c in tpdo[node]]
+    err = float("inf")
+    for i0 in range(len(got) - n_run + 1):  # the run's ticks read consecutive TPDO1s of the log
+        if abs(got[i0] - legs[0]) > 1e-12:
+            continue
+        err = min(err, max(abs(a - b) for a, b in zip(got[i0:i0 + n_run], legs)))
+        if err < 1e-12:
+            break
     check(err < 1e-12, f"TPDO1 of node {node}: cantools PositionActual / counts_per_m = dockhil's leg lengths (max diff {err:.3g} m)")
 sys.exit(1 if fails else 0)
 EOF
@@ -148,10 +158,10 @@ fault_case() {  # fault_case SPEC EXPECTED_TEXT
     cat "$tmp/fault.out"
   fi
 }
-fault_case drive-emcy@0.3:3 "drive 3 (node 0x03).*EMCY 0x2310"
+fault_case drive-emcy@0.3:3 "drive 3 (node 0x03) emergency, code 0x2310"
 fault_case heartbeat-stop@0.3:2 "drive 2 (node 0x02).*heartbeat"
-fault_case sensor-drop@0.3 "F/T sensor stale"
-fault_case silent@0.3 "bus silence"
+fault_case sensor-drop@0.3 "sensor_stale: no new F/T sample"
+fault_case silent@0.3 "bus: silence"
 
 echo "vcan_executables: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

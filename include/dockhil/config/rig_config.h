@@ -12,6 +12,7 @@
 #include "dockhil/config/can_config.h"
 #include "dockhil/config/exec_config.h"
 #include "dockhil/config/yaml_reader.h"
+#include "dockhil/core/docking_model.h"
 #include "dockhil/model/compensation.h"
 #include "dockhil/model/plant.h"
 #include "dockhil/model/spacecraft_dynamics.h"
@@ -71,5 +72,13 @@ void resolveMounting(RigConfig& cfg, const model::StewartGeometry& geometry);
 
 /// Initial body states for the scenario (active at rest at the origin).
 void initialStates(const RigConfig& cfg, model::BodyState& active, model::BodyState& passive);
+
+/// The model-tick parameters of a rig configuration (cfg.plant.A_in_base resolved).
+[[nodiscard]] core::DockingModelParams dockingModelParams(const RigConfig& cfg);
+
+/// The top pose the platform holds before the scenario starts: the compensator's command for the
+/// scenario's initial relative state (what DockingModel::reset returns). The virtual and the
+/// in-process rigs power up there, so that a software-in-the-loop run starts at rest at it.
+[[nodiscard]] model::Pose scenarioStartPose(const RigConfig& cfg, const model::StewartKinematics& kinematics);
 
 }  // namespace dockhil::config

@@ -6,6 +6,7 @@
 /// expected, e.g. `validation.yaml:14:5: contact.stiffness_N_per_m: expected a number > 0, got -3`.
 /// Start-up code only (allocates; not real-time safe).
 
+#include "dockhil/error.h"
 #include <limits>
 #include <memory>
 #include <set>
@@ -20,9 +21,9 @@
 namespace dockhil::config {
 
 /// Configuration error: file, line, key and expectation in the message.
-class ConfigError : public std::runtime_error {
+class ConfigError : public dockhil::Error {
  public:
-  using std::runtime_error::runtime_error;
+  using dockhil::Error::Error;
 };
 
 /// Closed or half-open range of accepted numbers.

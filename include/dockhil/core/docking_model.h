@@ -8,6 +8,8 @@
 ///   targets, with the workspace/stroke check of the commanded pose.
 /// tick() is real-time safe: no allocation, no locks, no I/O.
 
+#include <cstdint>
+
 #include "dockhil/model/compensation.h"
 #include "dockhil/model/spacecraft_dynamics.h"
 #include "dockhil/model/stewart.h"
@@ -25,8 +27,18 @@ struct DockingModelParams {
   double max_condition = 1e3;
 };
 
+/// Why a tick produced no new command (the tick path reports failures as values).
+enum class TickStatus : std::uint8_t {
+  kOk,
+  kNonFiniteInput,  ///< the raw F/T sample has a NaN or an infinity: the dynamics never saw it
+  kDynamics,        ///< the spacecraft integrator failed (the state is left as before the tick)
+};
+[[nodiscard]] const char* toString(TickStatus status) noexcept;
+
 /// Everything a tick produced (valid until the next tick).
 struct TickOutput {
+  TickStatus status = TickStatus::kOk;    ///< kOk: the fields below are this tick's
+  const char* error = "";                 ///< why not (fixed text owned by the model), "" when kOk
   double t_s = 0.0;                       ///< dynamics time the command represents (end of the step)
   model::Wrench wrench_in_A;              ///< load on the active mechanism used for the step
   model::RelativeState relative;          ///< of P in A, at t_s
@@ -51,7 +63,9 @@ class DockingModel {
   /// Raw sensor reading → load on the active mechanism in A. Real-time safe.
   [[nodiscard]] model::Wrench toActivePort(const model::Wrench& raw_in_S) const;
 
-  /// One tick (see file comment). Real-time safe; throws model::DynamicsError on solver failure.
+  /// One tick (see file comment). Real-time safe, never throws: a non-finite sample or a solver
+  /// failure comes back as TickOutput::status with the text in TickOutput::error, and leaves the
+  /// dynamics, the compensator and the previous command as they were.
   const TickOutput& tick(const model::Wrench& raw_in_S);
 
   [[nodiscard]] const model::SpacecraftPair& dynamics() const { return dynamics_; }

@@ -44,6 +44,7 @@
 ///     3f9c0a51d2e84b7706f1c3a9be2d4f60
 ///     8a17c5e92b04d36f71e0a8c4d9b25f13
 
+#include "dockhil/error.h"
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -96,9 +97,9 @@ class Sha256 {
 
 /// Thrown by loadCommandKey() and the CommandKey constructor; the message names the file (when
 /// there is one) and the problem.
-class CommandKeyError : public std::runtime_error {
+class CommandKeyError : public dockhil::Error {
  public:
-  using std::runtime_error::runtime_error;
+  using dockhil::Error::Error;
 };
 
 /// Minimum command key length in bytes (64 hex digits).

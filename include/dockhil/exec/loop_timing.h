@@ -1,13 +1,12 @@
 #pragma once
 /// @file loop_timing.h
-/// The loop's clock and statistics: absolute deadlines on CLOCK_MONOTONIC (clock_nanosleep with
-/// TIMER_ABSTIME), wake-up latency (actual wake-up minus deadline) and compute time histograms
-/// with p50/p99/max, overrun counting with skip-ahead. Everything is preallocated; record(),
-/// percentile() and the clock's wait are real-time safe.
+/// The loop's statistics: fixed-bin histograms of the per-tick wake-up latency (actual wake-up
+/// minus deadline) and compute time with p50/p99/max, and the figures the loop runner reports
+/// (exec/loop_runner.h). Everything is preallocated; record() and percentile() are real-time
+/// safe.
 
 #include <array>
 #include <cstdint>
-#include <ctime>
 
 namespace dockhil::exec {
 
@@ -38,36 +37,6 @@ struct LoopFigures {
   std::uint64_t overruns = 0;          ///< ticks whose deadline had passed before the wait
   std::uint64_t skipped_periods = 0;   ///< deadlines skipped to catch up
   int consecutive_overruns = 0;
-};
-
-/// Absolute-deadline periodic clock.
-class LoopClock {
- public:
-  explicit LoopClock(double period_s);
-  /// First deadline one period from now.
-  void start();
-  /// Sleeps to the next deadline. When the deadline has already passed (overrun) it does not
-  /// sleep, counts the overrun and moves the schedule ahead to the next deadline in the future
-  /// (the skipped periods are counted). Returns the wake-up latency in µs (0 after an overrun).
-  double waitNext();
-  /// Records the compute time of the tick that just ended (µs).
-  void recordCompute(double us) { compute_.record(us); }
-  /// Percentiles scan the histograms: call figures() every N ticks, not every tick.
-  [[nodiscard]] LoopFigures figures() const;
-  [[nodiscard]] int consecutiveOverruns() const { return consecutive_; }
-  [[nodiscard]] const DurationHistogram& latency() const { return latency_; }
-  [[nodiscard]] const DurationHistogram& compute() const { return compute_; }
-  [[nodiscard]] double period() const { return period_s_; }
-  /// Monotonic time now, s.
-  [[nodiscard]] static double now();
-
- private:
-  double period_s_;
-  std::int64_t period_ns_;
-  timespec next_{};
-  DurationHistogram latency_, compute_;
-  std::uint64_t ticks_ = 0, overruns_ = 0, skipped_ = 0;
-  int consecutive_ = 0;
 };
 
 }  // namespace dockhil::exec

@@ -5,6 +5,7 @@
 /// failure refuses to run and says which setting and why); CI and developer machines allow it
 /// off with `executive.realtime.enforce: false`, and the report says what was not applied.
 
+#include "dockhil/error.h"
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -22,9 +23,9 @@ struct RealtimeReport {
   [[nodiscard]] std::string summary() const;
 };
 
-class RealtimeError : public std::runtime_error {
+class RealtimeError : public dockhil::Error {
  public:
-  using std::runtime_error::runtime_error;
+  using dockhil::Error::Error;
 };
 
 /// Applies `cfg` to the calling thread (and the process's memory). Throws RealtimeError listing

@@ -80,6 +80,9 @@ class SafetyMonitor {
   /// Passivity observer step: the wrench on the active mechanism applied over the step and P's
   /// pose in A at the end of the step.
   bool observe(double t_s, const model::Wrench& wrench_in_A, const model::Pose& P_in_A);
+  /// The observer's energy-growth fault on (default) or off. Off, the work is still integrated
+  /// and reported (the validation experiment measures an uncompensated R > 1 on purpose).
+  void setEnergyStop(bool on) { energy_stop_ = on; }
   /// Latches an external fault (first one wins). printf-style text.
   void raise(FaultCause cause, double t_s, int index, double value, double limit, const char* fmt, ...)
       __attribute__((format(printf, 7, 8)));
@@ -103,6 +106,7 @@ class SafetyMonitor {
   double work_J_ = 0.0, absorbed_J_ = 0.0, max_force_N_ = 0.0;
   model::Pose prev_P_in_A_;
   bool have_prev_P_ = false;
+  bool energy_stop_ = true;
   Fault fault_;
 };
 

@@ -8,6 +8,7 @@
 /// false when nothing is pending; send() returns false (and counts a drop) when the transmit
 /// queue is full (ENOBUFS/EAGAIN on SocketCAN) instead of waiting.
 
+#include "dockhil/error.h"
 #include <array>
 #include <cstdint>
 #include <stdexcept>
@@ -51,9 +52,9 @@ struct CanStats {
 
 /// Thrown when a port cannot be opened or configured; the message names the interface and the
 /// failing call with its errno text (e.g. "vcan0: socket(AF_CAN): Address family not supported").
-class CanError : public std::runtime_error {
+class CanError : public dockhil::Error {
  public:
-  using std::runtime_error::runtime_error;
+  using dockhil::Error::Error;
 };
 
 /// Non-blocking CAN port.

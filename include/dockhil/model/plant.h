@@ -233,6 +233,8 @@ class Plant {
   void commandLegs(double t_s, const LegVector& target_m);
   /// Advances the rig to t_to_s in sub-steps of params.substep_s.
   void advance(double t_to_s);
+  /// Restarts the F/T sensor at t_s (counter 0, noise re-seeded), as a stream start does.
+  void restartSensor(double t_s) { mech_.restartSensor(t_s); }
 
   [[nodiscard]] double time() const { return legs_.time(); }
   [[nodiscard]] FtSample sensorSample(double t_s) const { return mech_.sensorSample(t_s); }

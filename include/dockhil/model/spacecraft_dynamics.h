@@ -9,6 +9,8 @@
 /// coincide when the spacecraft are mated; the docking axis is A's +z, pointing from the active
 /// towards the passive spacecraft.
 
+#include "dockhil/error.h"
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 
@@ -56,10 +58,20 @@ struct DynamicsStats {
   long reinits = 0;
 };
 
-/// Thrown on a solver failure or invalid parameters; the message names the cause.
-class DynamicsError : public std::runtime_error {
+/// Outcome of one SpacecraftPair::step (the tick path reports failures as values, never throws).
+enum class StepStatus : std::uint8_t {
+  kOk,
+  kBadStep,         ///< dt not finite or <= 0
+  kNonFiniteInput,  ///< the contact wrench has a NaN or an infinity: nothing was integrated
+  kSolverFailure,   ///< CVODE failed (CV_TOO_MUCH_WORK, ...): the state is left as before the step
+};
+[[nodiscard]] const char* toString(StepStatus status) noexcept;
+
+/// Thrown for invalid parameters or states at construction and reset (never by step()); the
+/// message names the cause.
+class DynamicsError : public dockhil::Error {
  public:
-  using std::runtime_error::runtime_error;
+  using dockhil::Error::Error;
 };
 
 /// The coupled two-body system. CVODE memory is created once in the constructor and reused.
@@ -77,9 +89,12 @@ class SpacecraftPair {
   void reset(double t_s, const BodyState& active, const BodyState& passive);
 
   /// Advances exactly dt_s with the contact wrench held constant over the step (zero-order hold).
-  /// A change of input restarts the multistep history (CVodeReInit). Real-time safe.
-  /// Throws DynamicsError if CVODE fails.
-  void step(double dt_s, const Wrench& contact_on_active_in_A);
+  /// A change of input restarts the multistep history (CVodeReInit). Real-time safe: no
+  /// allocation, never throws. On any status but kOk the pair is left exactly as before the call
+  /// and stepError() says why (with the CVODE flag and time).
+  StepStatus step(double dt_s, const Wrench& contact_on_active_in_A) noexcept;
+  /// Text of the last failed step() (fixed buffer, valid until the next step()); "" after kOk.
+  [[nodiscard]] const char* stepError() const noexcept;
 
   [[nodiscard]] double time() const;
   [[nodiscard]] BodyState active() const;

@@ -10,6 +10,7 @@
 /// the base frame. Leg rates are Ldot = J(pose) [v; w] with row i = [n_i^T, (R b_i x n_i)^T], n_i
 /// the unit leg direction.
 
+#include "dockhil/error.h"
 #include <array>
 #include <stdexcept>
 #include <string>
@@ -17,9 +18,6 @@
 #include "dockhil/model/types.h"
 
 namespace dockhil::model {
-
-inline constexpr int kNumLegs = 6;
-using LegVector = Eigen::Matrix<double, kNumLegs, 1>;
 
 /// One leg: anchors and limits (metres, metres per second).
 struct LegGeometry {
@@ -48,9 +46,9 @@ struct LoopClosure {
 
 /// Thrown when the URDF or the closures do not describe a valid platform; the message names the
 /// file, the link/joint and what was expected.
-class GeometryError : public std::runtime_error {
+class GeometryError : public dockhil::Error {
  public:
-  using std::runtime_error::runtime_error;
+  using dockhil::Error::Error;
 };
 
 /// Loads the platform from a URDF tree (legs as U–prismatic–S chains: base → two revolute joints

@@ -25,6 +25,10 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Quat = Eigen::Quaterniond;
 
+/// Legs of the Stewart platform and a value per leg (leg 1..6 at index 0..5).
+inline constexpr int kNumLegs = 6;
+using LegVector = Eigen::Matrix<double, kNumLegs, 1>;
+
 /// Rigid transform X_in_Y (see file comment). Orientation is kept unit by the producers.
 struct Pose {
   Vec3 position_m = Vec3::Zero();

@@ -1,0 +1,210 @@
+// The loop runner on a fake clock: absolute deadlines, wake-up latency and compute time per tick
+// into the executive's record, overrun accounting with skip-ahead (no burst of catch-up ticks),
+// the overrun streak fault, the lockstep policy (the rig paces, nothing sleeps), a pacing rig that
+// stops answering, and the orderly end of run() on the in-process plant rig.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "dockhil/exec/executive.h"
+#include "dockhil/exec/loop_runner.h"
+#include "dockhil/sim/plant_rig.h"
+#include "dockhil/validation/validation_run.h"
+#include "support/memory_rig.h"
+
+namespace dockhil::exec {
+namespace {
+
+constexpr std::int64_t kUs = 1000;
+constexpr std::int64_t kPeriodNs = 1000 * kUs;  // the reference config: 1 kHz
+
+/// Time only moves when the runner sleeps or a tick "works".
+class FakeClock final : public LoopClockSource {
+ public:
+  std::int64_t now_ns = 5 * kPeriodNs;
+  std::int64_t wake_latency_ns = 0;  ///< added to every sleep's wake-up
+  int sleeps = 0;
+  std::int64_t monotonicNs() override { return now_ns; }
+  std::int64_t wallUs() override { return 1'700'000'000'000'000 + now_ns / 1000; }
+  void sleepUntilNs(std::int64_t deadline_ns) override {
+    ++sleeps;
+    if (deadline_ns > now_ns) now_ns = deadline_ns;
+    now_ns += wake_latency_ns;
+  }
+};
+
+/// A rig that never boots; each read() costs the next work time on the fake clock.
+class FakeRig final : public rig::RigInterface {
+ public:
+  FakeRig(FakeClock& clock, bool paces) : clock_(clock), paces_(paces) {
+    in_.leg_actual_m = model::LegVector::Constant(0.5);
+  }
+  std::vector<std::int64_t> work_ns;  ///< per read(); the last value repeats
+  int cycles = 0, writes = 0;
+  bool answer = true;
+  void configure() override {}
+  void activate(double) override { in_.drives = rig::DrivePhase::kBooting; }
+  void startSensor(double) override {}
+  void quickStop() override {}
+  void reset(double) override {}
+  void shutdown() override {}
+  const rig::RigInput& read(double t_s) override {
+    if (!work_ns.empty()) {
+      clock_.now_ns += work_ns[std::min(reads_, work_ns.size() - 1)];
+      ++reads_;
+    }
+    in_.t_s = t_s;
+    return in_;
+  }
+  void write(double, const model::LegVector*) override { ++writes; }
+  [[nodiscard]] bool pacesLoop() const override { return paces_; }
+  bool endCycle() override {
+    ++cycles;
+    return answer;
+  }
+  [[nodiscard]] const char* why() const override { return "lockstep: the virtual rig did not acknowledge (test)"; }
+
+ private:
+  FakeClock& clock_;
+  bool paces_;
+  std::size_t reads_ = 0;
+  rig::RigInput in_;
+};
+
+/// Keeps the records the executive publishes.
+class Records final : public TelemetrySink {
+ public:
+  void onTick(const telemetry::TelemetrySample& r) noexcept override { ticks.push_back(r); }
+  void onEvent(const telemetry::TelemetryEvent&) noexcept override {}
+  std::vector<telemetry::TelemetrySample> ticks;
+};
+
+struct Fixture {
+  dockhil::testing::MemoryRig cfg_holder;  // the reference config and kinematics
+  FakeClock clock;
+  FakeRig rig;
+  Records records;
+  Executive ex;
+  explicit Fixture(bool paces = false)
+      : rig(clock, paces), ex(cfg_holder.cfg, *cfg_holder.kin, rig, &records) {}
+};
+
+TEST(LoopRunner, SleepsToAbsoluteDeadlinesAndRecordsLatencyAndComputePerTick) {
+  Fixture f;
+  f.rig.work_ns = {100 * kUs};
+  f.clock.wake_latency_ns = 7 * kUs;
+  const std::int64_t t0 = f.clock.now_ns;
+  LoopRunner runner(f.ex, f.rig, f.clock);
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(runner.cycle());
+  EXPECT_EQ(f.clock.sleeps, 5);
+  // Deadline k is t0 + (k+1) T whatever the compute took: the last wake-up is at t0 + 5 T + 7 µs,
+  // and the tick's 100 µs of work follow it.
+  EXPECT_EQ(f.clock.now_ns, t0 + 5 * kPeriodNs + 7 * kUs + 100 * kUs);
+  ASSERT_EQ(f.records.ticks.size(), 5u);
+  for (std::size_t k = 0; k < 5; ++k) {
+    const auto& r = f.records.ticks[k];
+    EXPECT_DOUBLE_EQ(r.loop.wakeup_latency_us, 7.0) << "tick " << k;
+    EXPECT_DOUBLE_EQ(r.loop.compute_us, 100.0) << "wake-up to the end of the tick";
+    EXPECT_EQ(r.loop.ticks, static_cast<std::int64_t>(k + 1));
+    EXPECT_EQ(r.loop.overruns, 0);
+    // utime is the wall clock at the wake-up, not start time plus executive time.
+    EXPECT_EQ(r.utime_us, 1'700'000'000'000'000 + (t0 + static_cast<std::int64_t>(k + 1) * kPeriodNs + 7 * kUs) / 1000);
+    EXPECT_DOUBLE_EQ(r.t_s, static_cast<double>(k + 1) * 1e-3);
+  }
+  const LoopFigures fig = runner.figures();
+  EXPECT_EQ(fig.ticks, 5u);
+  EXPECT_EQ(fig.overruns, 0u);
+  EXPECT_EQ(runner.latency().count(), 5u);
+  EXPECT_DOUBLE_EQ(fig.latency_max_us, 7.0);
+  EXPECT_DOUBLE_EQ(fig.compute_max_us, 100.0);
+  EXPECT_EQ(f.rig.cycles, 0) << "a free-running rig is never asked to end the period";
+}
+
+TEST(LoopRunner, AnOverrunIsCountedRunAtOnceAndTheScheduleSkipsAhead) {
+  Fixture f;
+  // Tick 1 works 2.5 periods; the others 100 µs.
+  f.rig.work_ns = {2500 * kUs, 100 * kUs};
+  const std::int64_t t0 = f.clock.now_ns;
+  LoopRunner runner(f.ex, f.rig, f.clock);
+  ASSERT_TRUE(runner.cycle());  // wakes at t0 + T, ends at t0 + 3.5 T
+  ASSERT_TRUE(runner.cycle());  // deadline t0 + 2 T passed: runs at once, 1.5 T late
+  EXPECT_EQ(f.clock.sleeps, 1) << "no sleep for the late tick";
+  ASSERT_EQ(f.records.ticks.size(), 2u);
+  EXPECT_DOUBLE_EQ(f.records.ticks[1].loop.wakeup_latency_us, 1500.0);
+  EXPECT_EQ(f.records.ticks[1].loop.overruns, 1);
+  EXPECT_EQ(f.records.ticks[1].loop.consecutive_overruns, 1);
+  // Deadline t0 + 3 T passed during the late tick too: skipped, the next one is t0 + 4 T.
+  ASSERT_TRUE(runner.cycle());
+  EXPECT_EQ(f.clock.now_ns, t0 + 4 * kPeriodNs + 100 * kUs);
+  EXPECT_EQ(f.records.ticks[2].loop.consecutive_overruns, 0);
+  const LoopFigures fig = runner.figures();
+  EXPECT_EQ(fig.overruns, 1u);
+  EXPECT_EQ(fig.skipped_periods, 1u);
+  EXPECT_EQ(fig.ticks, 3u) << "no burst of catch-up ticks";
+}
+
+TEST(LoopRunner, AStreakOfOverrunsLatchesTheOverrunFault) {
+  Fixture f;
+  f.rig.work_ns = {1500 * kUs};  // every tick overruns the next deadline
+  LoopRunner runner(f.ex, f.rig, f.clock);
+  const int limit = f.cfg_holder.cfg.executive.safety.overrun_fault_streak;
+  for (int k = 0; k < limit; ++k) {
+    ASSERT_TRUE(runner.cycle());
+    EXPECT_NE(f.ex.state(), State::kFault) << "after " << k + 1 << " ticks";
+  }
+  ASSERT_TRUE(runner.cycle());  // the streak reaches the limit
+  EXPECT_EQ(f.ex.state(), State::kFault);
+  EXPECT_EQ(f.ex.fault().cause, FaultCause::kOverrun) << f.ex.fault().text;
+  EXPECT_EQ(f.ex.fault().value, limit);
+}
+
+TEST(LoopRunner, LockstepNeverSleepsAndEndsEachPeriodWithTheRig) {
+  Fixture f(/*paces=*/true);
+  f.rig.work_ns = {50 * kUs};
+  LoopRunner runner(f.ex, f.rig, f.clock);
+  EXPECT_TRUE(runner.lockstep());
+  for (int k = 0; k < 4; ++k) ASSERT_TRUE(runner.cycle());
+  EXPECT_EQ(f.clock.sleeps, 0);
+  EXPECT_EQ(f.rig.cycles, 4);
+  EXPECT_EQ(f.rig.writes, 4);
+  EXPECT_DOUBLE_EQ(f.records.ticks.back().loop.wakeup_latency_us, 0.0);
+  EXPECT_DOUBLE_EQ(f.records.ticks.back().loop.compute_us, 50.0);
+  EXPECT_EQ(runner.latency().count(), 0u) << "no deadline, no wake-up latency";
+}
+
+TEST(LoopRunner, APacingRigThatStopsAnsweringEndsTheRunWithItsCause) {
+  Fixture f(/*paces=*/true);
+  LoopRunner runner(f.ex, f.rig, f.clock);
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(runner.cycle());
+  f.rig.answer = false;
+  EXPECT_EQ(runner.run(), RunEnd::kClockLost);
+  EXPECT_EQ(f.ex.state(), State::kFault);
+  EXPECT_EQ(f.ex.fault().cause, FaultCause::kBus);
+  EXPECT_NE(std::string(f.ex.fault().text).find("did not acknowledge"), std::string::npos) << f.ex.fault().text;
+}
+
+TEST(LoopRunner, RunEndsInDoneAndShutsTheDrivesDownInTheOrderlyEnd) {
+  dockhil::testing::MemoryRig m;
+  sim::PlantRig plant(validation::plantRigParams(m.cfg), *m.kin, config::scenarioStartPose(m.cfg, *m.kin));
+  Records records;
+  ExecutiveOptions eo;
+  eo.skip_homing_at_start = true;
+  Executive ex(m.cfg, *m.kin, plant, &records, eo);
+  FakeClock clock;
+  RunnerOptions ro;
+  ro.shutdown_ticks = 7;
+  LoopRunner runner(ex, plant, clock, ro);
+  EXPECT_EQ(runner.run(), RunEnd::kDone);
+  EXPECT_EQ(ex.state(), State::kDone);
+  // The session ended in done at tick N; seven more periods carried the shutdown.
+  std::size_t done_at = 0;
+  while (done_at < records.ticks.size() && telemetry::textView(records.ticks[done_at].state.name) != "done") ++done_at;
+  ASSERT_LT(done_at, records.ticks.size());
+  EXPECT_EQ(records.ticks.size() - done_at - 1, 7u);
+  EXPECT_EQ(plant.read(ex.time()).drives, rig::DrivePhase::kOff);
+  EXPECT_EQ(clock.sleeps, 0) << "the plant paces the loop";
+}
+
+}  // namespace
+}  // namespace dockhil::exec
