@@ -458,11 +458,9 @@ void Cia402Master::stepPhase(double t_s) {
   if (phase_ == MasterPhase::kIdle) return;
 
   if (config_.master_heartbeat_ms > 0 && now_ >= next_heartbeat_s_ - kTimeEps) {
-    if (!heartbeat_stopped_) {
-      const CanFrame hb = encodeHeartbeat(config_.master_node_id, NmtState::kOperational);
-      for (int p = 0; p < port_count_; ++p)
-        if (port_used_[static_cast<std::size_t>(p)]) send(p, hb);
-    }
+    const CanFrame hb = encodeHeartbeat(config_.master_node_id, NmtState::kOperational);
+    for (int p = 0; p < port_count_; ++p)
+      if (port_used_[static_cast<std::size_t>(p)]) send(p, hb);
     next_heartbeat_s_ += config_.master_heartbeat_ms * 1e-3;
     if (next_heartbeat_s_ <= now_) next_heartbeat_s_ = now_ + config_.master_heartbeat_ms * 1e-3;
   }

@@ -128,7 +128,7 @@ VirtualRig::VirtualRig(const config::RigConfig& cfg, const model::StewartKinemat
   drive_bus_.assign(ports_.size(), 0);
   sync_seen_.assign(ports_.size(), 0);
 
-  io::EmulatedDriveOptions opt;
+  EmulatedDriveOptions opt;
   opt.substep_s = substep_s_;  // the same sub-steps as the in-process plant
   const auto& geo = kinematics.geometry();
   for (int i = 0; i < model::kNumLegs; ++i) {
@@ -137,7 +137,7 @@ VirtualRig::VirtualRig(const config::RigConfig& cfg, const model::StewartKinemat
       throw std::invalid_argument("virtual rig: drive " + std::to_string(i + 1) + " has no bus");
     drive_bus_[static_cast<std::size_t>(dc.port)] = 1;
     const auto& leg = geo.legs[static_cast<std::size_t>(i)];
-    drives_[static_cast<std::size_t>(i)] = std::make_unique<io::EmulatedDrive>(
+    drives_[static_cast<std::size_t>(i)] = std::make_unique<EmulatedDrive>(
         dc.node_id, cfg.plant.actuator, leg.min_length_m, leg.max_length_m, dc.scaling,
         *ports_[static_cast<std::size_t>(dc.port)], opt);
   }

@@ -8,7 +8,8 @@ dockhil_add_test(NAME test_can_port SOURCES test_can_port.cpp LIBS dockhil::io L
 dockhil_add_test(NAME test_ft_sensor SOURCES test_ft_sensor.cpp LIBS dockhil::io LABELS unit)
 dockhil_add_test(NAME test_bus_load SOURCES test_bus_load.cpp LIBS dockhil::io LABELS unit)
 dockhil_add_test(NAME test_canopen SOURCES test_canopen.cpp LIBS dockhil::io LABELS unit)
-dockhil_add_test(NAME test_cia402 SOURCES test_cia402.cpp LIBS dockhil::io LABELS unit)
+# The CiA 402 master (io) against the emulated drives of the virtual rig (vrig).
+dockhil_add_test(NAME test_cia402 SOURCES test_cia402.cpp LIBS dockhil::io dockhil::vrig LABELS unit)
 dockhil_add_test(NAME test_vrig SOURCES test_vrig.cpp LIBS dockhil::vrig dockhil::hil LABELS integration)
 dockhil_add_test(NAME test_telemetry SOURCES test_telemetry.cpp LIBS dockhil::telemetry LABELS unit)
 dockhil_add_test(NAME test_command_auth SOURCES test_command_auth.cpp LIBS dockhil::command_auth LABELS unit)

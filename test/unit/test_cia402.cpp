@@ -1,5 +1,5 @@
-// CiA 402 master + six emulated drives on an in-memory CAN bus, stepped in simulated time
-// (1 ms ticks, lockstep with SYNC; no sleeps, no wall clock).
+// CiA 402 master (dockhil::io) + six emulated drives (dockhil::vrig) on an in-memory CAN bus,
+// stepped in simulated time (1 ms ticks, lockstep with SYNC; no sleeps, no wall clock).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -12,10 +12,11 @@
 
 #include "dockhil/io/can_port.h"
 #include "dockhil/io/canopen.h"
-#include "dockhil/io/cia402_drive.h"
 #include "dockhil/io/cia402_master.h"
 #include "dockhil/model/plant.h"
 #include "dockhil/model/stewart.h"
+#include "dockhil/vrig/emulated_drive.h"
+#include "support/lossy_port.h"
 
 // ---------------------------------------------------------------------------------------------
 // Allocation counter for the zero-allocation test: every global operator new in this binary.
@@ -51,6 +52,8 @@ namespace {
 
 using model::kNumLegs;
 using model::LegVector;
+using vrig::EmulatedDrive;
+using vrig::EmulatedDriveOptions;
 
 constexpr double kDt = 0.001;
 constexpr double kMinLen = 0.50, kMaxLen = 0.90;
@@ -63,7 +66,8 @@ LegScaling scalingFor(int leg) {
 
 double initialLength(int leg) { return 0.70 + 0.01 * leg; }
 
-/// Master + six drives; the drives share one port per bus and see every frame.
+/// Master + six drives; the drives share one port per bus and see every frame. The master talks
+/// through a LossyPort per bus, so a test can take its frames off the bus from the outside.
 struct Rig {
   struct Options {
     int buses = 1;  ///< drives 0..2 on bus 0 and 3..5 on bus 1 when 2
@@ -76,7 +80,9 @@ struct Rig {
   explicit Rig(const Options& options = defaultOptions()) : opts(options) {
     for (int b = 0; b < opts.buses; ++b) {
       buses.push_back(std::make_unique<MemoryCanBus>(8192));
-      master_ports.push_back(&buses.back()->addPort("master" + std::to_string(b)));
+      CanPort& bus_port = buses.back()->addPort("master" + std::to_string(b));
+      master_links.push_back(std::make_unique<testing::LossyPort>(bus_port));
+      master_ports.push_back(master_links.back().get());
       drive_ports.push_back(&buses.back()->addPort("drives" + std::to_string(b)));
     }
     MasterConfig mc = opts.master;
@@ -156,10 +162,22 @@ struct Rig {
     return v;
   }
   EmulatedDrive& drive(int i) { return *drives[static_cast<std::size_t>(i)]; }
+  /// Loses (true) or passes again the master's own heartbeat on every bus; the master keeps
+  /// sending it and cannot tell.
+  void loseMasterHeartbeat(bool lose) {
+    for (auto& l : master_links) l->loseTx(kCobHeartbeatBase + master->config().master_node_id, lose);
+  }
+  /// Master heartbeats lost so far.
+  [[nodiscard]] std::uint64_t masterHeartbeatsLost() const {
+    std::uint64_t n = 0;
+    for (const auto& l : master_links) n += l->lost();
+    return n;
+  }
 
   Options opts;
   model::ActuatorParams actuator{};
   std::vector<std::unique_ptr<MemoryCanBus>> buses;
+  std::vector<std::unique_ptr<testing::LossyPort>> master_links;
   std::vector<CanPort*> master_ports, drive_ports;
   std::unique_ptr<Cia402Master> master;
   std::vector<std::unique_ptr<EmulatedDrive>> drives;
@@ -416,7 +434,7 @@ TEST(Cia402Rig, MasterHeartbeatLossFaultsTheDrives) {
   ASSERT_TRUE(rig.boot());
   const LegVector hold = rig.master->actualLengths();
   for (int n = 0; n < 100; ++n) rig.tick(&hold);
-  rig.master->stopHeartbeat(true);
+  rig.loseMasterHeartbeat(true);
   const double t_stop = rig.now();
   ASSERT_TRUE(rig.runUntil([&] { return rig.master->faulted(); }, 400, &hold));
   for (int n = 0; n < 5; ++n) rig.tick(&hold);
@@ -429,8 +447,9 @@ TEST(Cia402Rig, MasterHeartbeatLossFaultsTheDrives) {
     EXPECT_EQ(rig.drive(i).state(), Cia402State::kFault) << "drive " << i;
     EXPECT_EQ(rig.drive(i).errorCode(), kEmcyHeartbeat);
   }
+  EXPECT_GE(rig.masterHeartbeatsLost(), 2u);  // the master kept sending it every 50 ms
   // With the heartbeat back, a fault reset brings everything back to Operation Enabled.
-  rig.master->stopHeartbeat(false);
+  rig.loseMasterHeartbeat(false);
   rig.master->faultReset();
   ASSERT_TRUE(rig.boot()) << rig.master->fault().describe();
   for (int i = 0; i < kNumLegs; ++i) EXPECT_EQ(rig.drive(i).state(), Cia402State::kOperationEnabled);
@@ -825,7 +844,7 @@ TEST(EmulatedDriveTest, AxisMatchesLegActuators) {
     leg.max_length_m = kMaxLen;
   }
   model::LegActuators legs(p, g);
-  AxisActuator axis(p, kMinLen, kMaxLen);
+  model::AxisActuator axis(p, kMinLen, kMaxLen);
   LegVector x0 = LegVector::Constant(0.7);
   legs.reset(0.0, x0);
   axis.reset(0.0, 0.7);

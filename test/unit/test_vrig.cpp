@@ -62,7 +62,7 @@ TEST(CanRig, BootsSixDrivesToOperationEnabledAndFollowsATrajectory) {
   const model::LegVector legs0 = b.kin->inverse(top0);
   ASSERT_TRUE(b.link->prepare(top0, legs0)) << b.link->failure();
   for (int i = 0; i < model::kNumLegs; ++i) {
-    const io::EmulatedDrive& d = b.rig->drive(i);
+    const vrig::EmulatedDrive& d = b.rig->drive(i);
     EXPECT_EQ(d.state(), io::Cia402State::kOperationEnabled) << "drive " << i + 1;
     EXPECT_EQ(d.nmtState(), io::NmtState::kOperational);
     EXPECT_EQ(d.modeDisplay(), io::kModeCyclicSynchronousPosition);

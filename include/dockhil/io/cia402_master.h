@@ -34,7 +34,7 @@
 
 #include "dockhil/io/can_port.h"
 #include "dockhil/io/canopen.h"
-#include "dockhil/model/stewart.h"
+#include "dockhil/model/types.h"
 
 namespace dockhil::io {
 
@@ -187,8 +187,6 @@ class Cia402Master {
   /// communication faults (boot errors, heartbeat/TPDO loss, unexpected boot-up) the whole boot
   /// sequence is re-run instead.
   void faultReset();
-  /// Fault injection: stop (true) or resume the master's own heartbeat.
-  void stopHeartbeat(bool stopped) { heartbeat_stopped_ = stopped; }
 
   [[nodiscard]] MasterPhase phase() const { return phase_; }
   [[nodiscard]] bool operational() const { return phase_ == MasterPhase::kOperational; }
@@ -270,7 +268,6 @@ class Cia402Master {
   double phase_since_s_ = 0.0;
   bool reset_sent_ = false;
   bool pdo_active_ = false;  ///< NMT start sent
-  bool heartbeat_stopped_ = false;
   double next_heartbeat_s_ = 0.0;
   double last_sync_s_ = -std::numeric_limits<double>::infinity();
   std::uint8_t sync_counter_ = 0;

@@ -47,7 +47,6 @@
 #include <stdexcept>
 
 #include "dockhil/io/can_port.h"
-#include "dockhil/model/plant.h"
 #include "dockhil/model/types.h"
 
 namespace dockhil::io {

@@ -52,16 +52,6 @@ struct FtSensorParams {
   Pose S_in_A;                       ///< sensor frame in the active port frame
 };
 
-/// One F/T sample as the sensor reports it: the load exerted on the active mechanism, in S about
-/// S's origin, with bias, noise, quantisation and saturation applied.
-struct FtSample {
-  Wrench wrench_in_S;
-  double t_sampled_s = 0.0;
-  std::uint32_t counter = 0;  ///< increments by one per sample
-  bool saturated = false;
-  bool valid = false;         ///< false until the first sample is available
-};
-
 struct PlantParams {
   ActuatorParams actuator;
   ContactParams contact;

@@ -18,9 +18,6 @@
 
 namespace dockhil::model {
 
-inline constexpr int kNumLegs = 6;
-using LegVector = Eigen::Matrix<double, kNumLegs, 1>;
-
 /// One leg: anchors and limits (metres, metres per second).
 struct LegGeometry {
   std::string name;  ///< e.g. "leg1"

@@ -1,6 +1,8 @@
 #pragma once
 /// @file types.h
-/// Plain geometric value types shared by every dockhil model: poses, twists and wrenches.
+/// Plain value types shared by every dockhil model and by the bus protocols (dockhil::io): poses,
+/// twists, wrenches, leg vectors and F/T samples. Header-only (target dockhil::types, Eigen only):
+/// a library that needs these types links no solver, no URDF parser and no physics.
 ///
 /// Conventions (used everywhere in dockhil):
 /// - SI units; right-handed frames.
@@ -13,6 +15,7 @@
 /// All functions here are real-time safe (no allocation, no locks).
 
 #include <cmath>
+#include <cstdint>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -24,6 +27,11 @@ using Mat3 = Eigen::Matrix3d;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Quat = Eigen::Quaterniond;
+
+/// The Stewart platform's legs; index i is leg i + 1 everywhere.
+inline constexpr int kNumLegs = 6;
+/// One value per leg (lengths m, rates m/s, ...).
+using LegVector = Eigen::Matrix<double, kNumLegs, 1>;
 
 /// Rigid transform X_in_Y (see file comment). Orientation is kept unit by the producers.
 struct Pose {
@@ -70,6 +78,16 @@ struct Wrench {
     return v;
   }
   static Wrench fromVector(const Vec6& v) { return {v.head<3>(), v.tail<3>()}; }
+};
+
+/// One F/T sample as the sensor reports it: the load exerted on the active mechanism, in S about
+/// S's origin, with bias, noise, quantisation and saturation applied.
+struct FtSample {
+  Wrench wrench_in_S;
+  double t_sampled_s = 0.0;
+  std::uint32_t counter = 0;  ///< increments by one per sample
+  bool saturated = false;
+  bool valid = false;         ///< false until the first sample is available
 };
 
 /// Moves a wrench given in frame A (about A's origin) into frame B (about B's origin), where

@@ -1,10 +1,10 @@
 #pragma once
 /// @file virtual_rig.h
 /// The virtual rig: what the real rig is, seen from the CAN bus. Six emulated CiA 402 drives
-/// (io::EmulatedDrive, one per leg, on the buses the config names) whose axes move the platform
-/// mechanics (forward kinematics, spring–rebound device) and an emulated F/T sensor speaking the
-/// dockhil F/T protocol (io/ft_sensor.h). The executive cannot tell it from the real rig except
-/// by the lockstep acknowledgement frame.
+/// (EmulatedDrive, vrig/emulated_drive.h, one per leg, on the buses the config names) whose axes
+/// move the platform mechanics (forward kinematics, spring–rebound device) and an emulated F/T
+/// sensor speaking the dockhil F/T protocol (io/ft_sensor.h). The executive cannot tell it from
+/// the real rig except by the lockstep acknowledgement frame.
 ///
 /// Clocking:
 /// - Lockstep (default): rig time advances by one period when a SYNC has arrived on every bus
@@ -29,9 +29,9 @@
 
 #include "dockhil/config/rig_config.h"
 #include "dockhil/io/can_port.h"
-#include "dockhil/io/cia402_drive.h"
 #include "dockhil/io/ft_sensor.h"
 #include "dockhil/model/plant.h"
+#include "dockhil/vrig/emulated_drive.h"
 
 namespace dockhil::vrig {
 
@@ -106,7 +106,7 @@ class VirtualRig {
   [[nodiscard]] double time() const { return t_; }
   [[nodiscard]] bool lockstep() const { return lockstep_; }
   [[nodiscard]] const model::PlatformMechanics& mechanics() const { return mech_; }
-  [[nodiscard]] const io::EmulatedDrive& drive(int i) const { return *drives_[static_cast<std::size_t>(i)]; }
+  [[nodiscard]] const EmulatedDrive& drive(int i) const { return *drives_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] bool streaming() const { return streaming_; }
   [[nodiscard]] const RigStats& stats() const { return stats_; }
   /// True leg lengths, m.
@@ -125,7 +125,7 @@ class VirtualRig {
   model::PlatformMechanics mech_;
   model::Pose start_pose_;
   model::LegVector start_legs_;
-  std::array<std::unique_ptr<io::EmulatedDrive>, model::kNumLegs> drives_;
+  std::array<std::unique_ptr<EmulatedDrive>, model::kNumLegs> drives_;
   std::vector<char> drive_bus_;   ///< bus carries at least one drive
   std::vector<char> sync_seen_;   ///< lockstep: this round's SYNC arrived on the bus
   bool lockstep_ = true;

@@ -1,4 +1,4 @@
-#include "dockhil/io/cia402_drive.h"
+#include "dockhil/vrig/emulated_drive.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,11 @@
 #include <stdexcept>
 #include <string>
 
-namespace dockhil::io {
+namespace dockhil::vrig {
+
+// The drive speaks the bus's CANopen codecs, frames and constants throughout.
+using namespace io;
+
 namespace {
 
 constexpr double kTimeEps = 1e-9;                      // s; tick times are sums of doubles
@@ -621,4 +625,4 @@ std::uint32_t EmulatedDrive::writeObject(std::uint16_t index, std::uint8_t sub, 
   }
 }
 
-}  // namespace dockhil::io
+}  // namespace dockhil::vrig

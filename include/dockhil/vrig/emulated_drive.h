@@ -1,8 +1,9 @@
 #pragma once
-/// @file cia402_drive.h
+/// @file emulated_drive.h
 /// An emulated CANopen CiA 402 servo drive in cyclic synchronous position (CSP) mode, driving one
-/// leg of the Stewart platform. The virtual rig runs six of them behind a CAN port; the unit tests
-/// run them on an in-memory bus. The drive is clocked by its owner (advance()); it never reads the
+/// leg of the Stewart platform. Part of the virtual rig (it needs the actuator model, so it lives
+/// here and not in dockhil::io, which knows no physics): the virtual rig runs six of them behind a
+/// CAN port; the unit tests run them on an in-memory bus. The drive is clocked by its owner (advance()); it never reads the
 /// wall clock. All methods after construction are allocation-free and real-time safe.
 ///
 /// Emulated behaviour:
@@ -32,13 +33,10 @@
 #include "dockhil/io/canopen.h"
 #include "dockhil/model/plant.h"
 
-namespace dockhil::io {
-
-/// The drive's axis is model::AxisActuator (the same code as the in-process plant's legs).
-using AxisActuator = model::AxisActuator;
+namespace dockhil::vrig {
 
 /// Drive parameters beyond the actuator model. Lengths in metres, converted to counts with the
-/// drive's LegScaling for 0x6065.
+/// drive's io::LegScaling for 0x6065.
 struct EmulatedDriveOptions {
   double following_error_window_m = 0.005;        ///< default of 0x6065
   std::uint16_t following_error_timeout_ms = 20;  ///< default of 0x6066
@@ -70,7 +68,7 @@ class EmulatedDrive {
   /// Powered off until powerOn(). Throws ScalingError / std::invalid_argument on bad arguments
   /// (not real-time safe).
   EmulatedDrive(std::uint8_t node_id, const model::ActuatorParams& actuator, double min_length_m,
-                double max_length_m, const LegScaling& scaling, CanPort& port,
+                double max_length_m, const io::LegScaling& scaling, io::CanPort& port,
                 const EmulatedDriveOptions& options = {});
 
   /// Powers the drive on at t_s with the leg at rest at length_m: object dictionary to defaults,
@@ -83,7 +81,7 @@ class EmulatedDrive {
   /// monitor. Call it with the time of the frames about to be delivered before onFrame().
   void advance(double t_s);
   /// Consumes one received frame (frames for other nodes are ignored), at the current time().
-  void onFrame(const CanFrame& frame);
+  void onFrame(const io::CanFrame& frame);
 
   // Fault injection (explicit; never triggered by magic values).
   /// Raises a fault now: fault reaction, EMCY with this code, statusword fault.
@@ -109,8 +107,8 @@ class EmulatedDrive {
   [[nodiscard]] double demandLength() const { return demand_m_; }
   [[nodiscard]] std::uint16_t statusword() const;                         ///< 0x6041
   [[nodiscard]] std::uint16_t controlword() const { return controlword_; }
-  [[nodiscard]] Cia402State state() const { return state_; }
-  [[nodiscard]] NmtState nmtState() const { return nmt_; }
+  [[nodiscard]] io::Cia402State state() const { return state_; }
+  [[nodiscard]] io::NmtState nmtState() const { return nmt_; }
   [[nodiscard]] std::int8_t modeDisplay() const { return mode_display_; }
   [[nodiscard]] std::uint16_t errorCode() const { return error_code_; }  ///< 0x603F, 0 when none
   [[nodiscard]] std::uint8_t errorRegister() const { return error_register_; }
@@ -124,22 +122,22 @@ class EmulatedDrive {
   [[nodiscard]] std::uint64_t syncsSeen() const { return syncs_seen_; }
 
  private:
-  void send(const CanFrame& frame);
+  void send(const io::CanFrame& frame);
   [[nodiscard]] double encoder() const;
   [[nodiscard]] double speed() const;
   [[nodiscard]] bool atLimit() const;
   void resetApplication();
   void resetCommunication();
-  void setNmt(NmtState next);
-  void handleNmt(const NmtMessage& message);
-  void handleSdo(const SdoMessage& request);
+  void setNmt(io::NmtState next);
+  void handleNmt(const io::NmtMessage& message);
+  void handleSdo(const io::SdoMessage& request);
   void handleSync();
-  void handleRpdo(const CanFrame& frame);
+  void handleRpdo(const io::CanFrame& frame);
   void applyControlword(std::uint16_t controlword);
   void raiseFault(std::uint16_t emcy_code);
   void enterOperationEnabled();
   void enterQuickStop();
-  void leavePowerStage(Cia402State next);  ///< to a state without torque: brake on
+  void leavePowerStage(io::Cia402State next);  ///< to a state without torque: brake on
   [[nodiscard]] std::uint32_t readObject(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
                                          std::uint8_t& size) const;
   [[nodiscard]] std::uint32_t writeObject(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
@@ -152,10 +150,10 @@ class EmulatedDrive {
 
   // Identity and environment.
   std::uint8_t node_;
-  LegScaling scaling_;
+  io::LegScaling scaling_;
   EmulatedDriveOptions options_;
-  CanPort& port_;
-  AxisActuator axis_;
+  io::CanPort& port_;
+  model::AxisActuator axis_;
   double min_m_, max_m_;
   double ext_position_m_ = 0.0, ext_velocity_mps_ = 0.0;
 
@@ -166,7 +164,7 @@ class EmulatedDrive {
   double t_ = 0.0;
 
   // NMT and communication objects.
-  NmtState nmt_ = NmtState::kBootUp;
+  io::NmtState nmt_ = io::NmtState::kBootUp;
   std::uint16_t hb_producer_ms_ = 0;
   double next_heartbeat_s_ = 0.0;
   std::uint32_t consumer_entry_ = 0;  ///< 0x1016:01
@@ -179,10 +177,10 @@ class EmulatedDrive {
   unsigned syncs_since_tpdo_ = 0;
   std::uint64_t syncs_seen_ = 0;
   bool rpdo_pending_ = false;
-  Rpdo1 rpdo_{};
+  io::Rpdo1 rpdo_{};
 
   // CiA 402.
-  Cia402State state_ = Cia402State::kNotReadyToSwitchOn;
+  io::Cia402State state_ = io::Cia402State::kNotReadyToSwitchOn;
   std::uint16_t controlword_ = 0;
   std::int8_t mode_ = 0, mode_display_ = 0;
   std::int16_t quick_stop_option_ = 6;
@@ -200,4 +198,4 @@ class EmulatedDrive {
   bool fault_reaction_pending_ = false;
 };
 
-}  // namespace dockhil::io
+}  // namespace dockhil::vrig
