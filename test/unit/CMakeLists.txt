@@ -14,3 +14,7 @@ dockhil_add_test(NAME test_vrig SOURCES test_vrig.cpp LIBS dockhil::vrig dockhil
 dockhil_add_test(NAME test_telemetry SOURCES test_telemetry.cpp LIBS dockhil::telemetry LABELS unit)
 dockhil_add_test(NAME test_command_auth SOURCES test_command_auth.cpp LIBS dockhil::command_auth LABELS unit)
 dockhil_add_test(NAME test_executive SOURCES test_executive.cpp LIBS dockhil::exec dockhil::vrig LABELS integration)
+
+# The model includes only model headers; io only io headers and model/types.h.
+add_test(NAME include_rules COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/include_rules.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(include_rules PROPERTIES LABELS "unit")
