@@ -8,9 +8,14 @@ dockhil_add_test(NAME test_can_port SOURCES test_can_port.cpp LIBS dockhil::io L
 dockhil_add_test(NAME test_ft_sensor SOURCES test_ft_sensor.cpp LIBS dockhil::io LABELS unit)
 dockhil_add_test(NAME test_bus_load SOURCES test_bus_load.cpp LIBS dockhil::io LABELS unit)
 dockhil_add_test(NAME test_canopen SOURCES test_canopen.cpp LIBS dockhil::io LABELS unit)
-dockhil_add_test(NAME test_cia402 SOURCES test_cia402.cpp LIBS dockhil::io LABELS unit)
+# The CiA 402 master (io) against the emulated drives of the virtual rig (vrig).
+dockhil_add_test(NAME test_cia402 SOURCES test_cia402.cpp LIBS dockhil::io dockhil::vrig LABELS unit)
 dockhil_add_test(NAME test_vrig SOURCES test_vrig.cpp LIBS dockhil::vrig dockhil::hil dockhil::validation LABELS integration)
 dockhil_add_test(NAME test_telemetry SOURCES test_telemetry.cpp LIBS dockhil::telemetry LABELS unit)
 dockhil_add_test(NAME test_command_auth SOURCES test_command_auth.cpp LIBS dockhil::command_auth LABELS unit)
 dockhil_add_test(NAME test_executive SOURCES test_executive.cpp LIBS dockhil::exec dockhil::hil dockhil::vrig dockhil::validation LABELS integration)
 dockhil_add_test(NAME test_loop_runner SOURCES test_loop_runner.cpp LIBS dockhil::exec dockhil::validation dockhil::vrig LABELS unit)
+
+# The model includes only model headers; io only io headers and model/types.h.
+add_test(NAME include_rules COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/include_rules.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(include_rules PROPERTIES LABELS "unit")
