@@ -14,6 +14,19 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Install layout (docs/install.md). GNUInstallDirs gives bin/, share/, share/doc/dockhil/, include/;
+# the programs find the reference config relative to themselves or at this prefix, never in the
+# checkout (src/app/app_common.cpp).
+include(GNUInstallDirs)
+set(DOCKHIL_INSTALL_CONFIGDIR "${CMAKE_INSTALL_DATADIR}/dockhil/config")
+set(DOCKHIL_INSTALL_FULL_CONFIGDIR "${CMAKE_INSTALL_FULL_DATADIR}/dockhil/config")
+set(DOCKHIL_INSTALL_PYTHONDIR "${CMAKE_INSTALL_DATADIR}/dockhil/python" CACHE STRING
+    "Where the generated Python package dockhil_lcm is installed (relative to the prefix; e.g. lib/python3/dist-packages to put it on Debian's sys.path)")
+set(DOCKHIL_INSTALL_SYSTEMDDIR "lib/systemd/system" CACHE STRING
+    "Where the systemd unit dockhild.service is installed (relative to the prefix, or absolute)")
+set(DOCKHIL_RIG_CONFIG "/etc/dockhil/rig.yaml" CACHE STRING
+    "The rig's own configuration, named by the systemd unit (the rig engineer makes it from the installed reference)")
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS REQUIRED COMPONENTS cvode nvecserial)
 find_package(yaml-cpp REQUIRED)
@@ -27,6 +40,8 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   # GCC 12 reports false -Wrestrict positives inside libstdc++'s std::string at -O3 (GCC PR 105329).
   target_compile_options(dockhil_options INTERFACE -Wno-restrict)
 endif()
+# __FILE__ (assert, gtest) names sources relative to the checkout: no checkout path in a program.
+target_compile_options(dockhil_options INTERFACE "-fmacro-prefix-map=${PROJECT_SOURCE_DIR}/=")
 if(DOCKHIL_WERROR)
   target_compile_options(dockhil_options INTERFACE -Werror)
 endif()
@@ -37,6 +52,7 @@ endif()
 
 add_subdirectory(lcmtypes)
 add_subdirectory(src)
+include(cmake/install.cmake)
 
 if(DOCKHIL_BUILD_TESTS)
   enable_testing()

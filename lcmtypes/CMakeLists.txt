@@ -3,6 +3,8 @@
 #   ${CMAKE_CURRENT_BINARY_DIR}/cpp/dockhil_lcm/*.hpp     C++11 headers (target dockhil::lcmtypes)
 #   ${CMAKE_CURRENT_BINARY_DIR}/python/dockhil_lcm/*.py   Python types (tools/plot_log.py)
 #   ${CMAKE_CURRENT_BINARY_DIR}/dockhil_lcmtypes.jar      Java types (lcm-spy, tools/lcm-spy.sh)
+# and is installed (docs/install.md) to include/dockhil_lcm/, ${DOCKHIL_INSTALL_PYTHONDIR}/dockhil_lcm/
+# (share/dockhil/python) and share/java/dockhil_lcmtypes.jar.
 
 # Debian's lcm.pc requires glib-2.0 and gthread-2.0, but liblcm-dev does not depend on
 # libglib2.0-dev: without it pkg-config rejects lcm altogether.
@@ -46,7 +48,7 @@ add_custom_command(
   DEPENDS ${lcm_sources}
   COMMENT "lcm-gen: C++ types of ${DOCKHIL_LCM_PACKAGE}"
   VERBATIM)
-add_custom_target(dockhil_lcmtypes_cpp DEPENDS ${cpp_outputs})
+add_custom_target(dockhil_lcmtypes_cpp ALL DEPENDS ${cpp_outputs})
 
 add_library(dockhil_lcmtypes INTERFACE)
 add_library(dockhil::lcmtypes ALIAS dockhil_lcmtypes)
@@ -54,6 +56,7 @@ add_library(dockhil::lcmtypes ALIAS dockhil_lcmtypes)
 target_include_directories(dockhil_lcmtypes SYSTEM INTERFACE ${cpp_dir})
 target_link_libraries(dockhil_lcmtypes INTERFACE PkgConfig::LCM)
 add_dependencies(dockhil_lcmtypes dockhil_lcmtypes_cpp)
+install(FILES ${cpp_outputs} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/${DOCKHIL_LCM_PACKAGE})
 
 # Python ---------------------------------------------------------------------------------------
 # The package directory is recreated so that lcm-gen writes a fresh __init__.py (it only
@@ -67,6 +70,7 @@ add_custom_command(
   COMMENT "lcm-gen: Python types of ${DOCKHIL_LCM_PACKAGE}"
   VERBATIM)
 add_custom_target(dockhil_lcmtypes_py ALL DEPENDS ${py_outputs})
+install(FILES ${py_outputs} DESTINATION ${DOCKHIL_INSTALL_PYTHONDIR}/${DOCKHIL_LCM_PACKAGE})
 
 # Java (for lcm-spy) ---------------------------------------------------------------------------
 find_package(Java COMPONENTS Development QUIET)
@@ -97,6 +101,7 @@ if(DOCKHIL_LCM_JAVA)
     COMMENT "lcm-gen + javac: ${types_jar}"
     VERBATIM)
   add_custom_target(dockhil_lcmtypes_jar ALL DEPENDS ${types_jar})
+  install(FILES ${types_jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
   message(STATUS "dockhil: LCM types jar for lcm-spy: ${types_jar}")
 else()
   message(STATUS "dockhil: LCM types jar disabled (javac/jar/lcm.jar not found or "

@@ -6,8 +6,10 @@
 # (lcm-spy finds message types only in jars on the CLASSPATH, matched by fingerprint).
 #
 # Usage: tools/lcm-spy.sh [--build-dir DIR] [--check] [lcm-spy options, e.g. -l URL]
-#   --build-dir DIR  build tree holding lcmtypes/dockhil_lcmtypes.jar (default build/release;
-#                    or DOCKHIL_BUILD_DIR=DIR)
+#   --build-dir DIR  build tree holding lcmtypes/dockhil_lcmtypes.jar (or DOCKHIL_BUILD_DIR=DIR;
+#                    default: the installed jar when this script is the installed one,
+#                    <datadir>/dockhil/tools/lcm-spy.sh -> <datadir>/java/dockhil_lcmtypes.jar,
+#                    else build/release of the checkout)
 #   --check          headless check: the jars exist and Java loads lcm.spy.Spy (runs
 #                    `lcm.spy.Spy --help`), then exits; no display needed
 #   -l, --lcm-url=URL  LCM URL to listen on (default: LCM's, udpm://239.255.76.67:7667?ttl=0)
@@ -18,9 +20,12 @@
 # and a display, liblcm-java, libjchart2d-java;
 # the types jar is built by `tools/build.sh` when javac is present (CMake option DOCKHIL_LCM_JAVA).
 set -euo pipefail
-repo="$(cd "$(dirname "$0")/.." && pwd)"
+here="$(cd "$(dirname "$0")" && pwd)"
+repo="$(dirname "$here")"
+# Installed (cmake --install, docs/install.md): <datadir>/dockhil/tools/ beside <datadir>/java/.
+installed_jar="$(dirname "$repo")/java/dockhil_lcmtypes.jar"
 
-build_dir="${DOCKHIL_BUILD_DIR:-$repo/build/release}"
+build_dir="${DOCKHIL_BUILD_DIR:-}"
 check=0
 spy_args=()
 while [ $# -gt 0 ]; do
@@ -32,7 +37,15 @@ while [ $# -gt 0 ]; do
   esac
 done
 
-types_jar="${DOCKHIL_LCM_TYPES_JAR:-$build_dir/lcmtypes/dockhil_lcmtypes.jar}"
+if [ -n "${DOCKHIL_LCM_TYPES_JAR:-}" ]; then
+  types_jar="$DOCKHIL_LCM_TYPES_JAR"
+elif [ -n "$build_dir" ]; then
+  types_jar="$build_dir/lcmtypes/dockhil_lcmtypes.jar"
+elif [ "$(basename "$repo")" = dockhil ] && [ -f "$installed_jar" ]; then
+  types_jar="$installed_jar"
+else
+  types_jar="$repo/build/release/lcmtypes/dockhil_lcmtypes.jar"
+fi
 lcm_jar="${LCM_JAR:-/usr/share/java/lcm.jar}"
 jchart_jar="${JCHART2D_JAR:-/usr/share/java/jchart2d.jar}"
 java="${JAVA:-java}"

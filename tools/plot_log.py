@@ -19,7 +19,9 @@ or with --time log the logger's receive time.
 
 Usage: tools/plot_log.py LOG [--types DIR] [--out DIR] [--no-plots] [--fail-on-gaps]
   --types DIR     generated Python types (the folder holding dockhil_lcm/); default
-                  $DOCKHIL_LCM_PYTHON, else build/release/lcmtypes/python in the repository
+                  $DOCKHIL_LCM_PYTHON, else the installed ones when this is the installed script
+                  (<datadir>/dockhil/tools/plot_log.py -> <datadir>/dockhil/python, docs/install.md),
+                  else build/release/lcmtypes/python in the repository
   --out DIR       where the PNGs go (default: LOG without extension + "_plots")
 Exit status: 0 ok, 1 seq gaps found with --fail-on-gaps (or no dockhil message at all),
 2 bad usage, unreadable log or types.
@@ -37,6 +39,7 @@ import sys
 SYNC = 0xEDA1DA01
 HEADER = struct.Struct(">IQQII")  # 28 bytes
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+INSTALLED_TYPES = os.path.join(REPO, "python")  # installed: REPO is <datadir>/dockhil
 TYPE_NAMES = ("state_t", "spacecraft_state_t", "wrench_t", "platform_t", "loop_stats_t", "event_t",
               "command_t")
 
@@ -281,8 +284,9 @@ def make_plots(channels, out_dir, time_source):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("log", help="lcm-logger log file")
-    ap.add_argument("--types", default=os.environ.get("DOCKHIL_LCM_PYTHON",
-                                                      os.path.join(REPO, "build", "release", "lcmtypes", "python")),
+    default_types = (INSTALLED_TYPES if os.path.isdir(os.path.join(INSTALLED_TYPES, "dockhil_lcm"))
+                     else os.path.join(REPO, "build", "release", "lcmtypes", "python"))
+    ap.add_argument("--types", default=os.environ.get("DOCKHIL_LCM_PYTHON", default_types),
                     help="folder holding the generated dockhil_lcm Python package")
     ap.add_argument("--out", help="output folder for the PNGs (default: LOG minus extension + _plots)")
     ap.add_argument("--time", choices=("utime", "log"), default="utime",

@@ -1,16 +1,30 @@
-add_executable(dockhil main.cpp command_sender.cpp app_common.cpp)
-target_link_libraries(dockhil PRIVATE dockhil_validation dockhil_hil dockhil_command_auth dockhil_lcmtypes dockhil_options)
-target_compile_definitions(dockhil PRIVATE DOCKHIL_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/validation.yaml"
-                                           DOCKHIL_VERSION="${PROJECT_VERSION}")
+# What the three programs share (app_common.h), including where they find their configuration:
+# --config, $DOCKHIL_CONFIG, the build tree's checkout, the installed reference (docs/install.md).
+# The installed reference is compiled in from the install prefix, and as a path relative to the
+# installed executable's directory (so an installation under another --prefix finds its own); no
+# checkout path goes into a program.
+file(RELATIVE_PATH dockhil_bindir_to_configdir "${CMAKE_INSTALL_FULL_BINDIR}" "${DOCKHIL_INSTALL_FULL_CONFIGDIR}")
+add_library(dockhil_app_common STATIC app_common.cpp)
+target_link_libraries(dockhil_app_common PUBLIC dockhil_config dockhil_io dockhil_model PRIVATE dockhil_options)
+target_compile_definitions(dockhil_app_common PRIVATE
+                           DOCKHIL_INSTALLED_CONFIG="${DOCKHIL_INSTALL_FULL_CONFIGDIR}/validation.yaml"
+                           DOCKHIL_BINDIR_TO_CONFIGDIR="${dockhil_bindir_to_configdir}")
+
+add_executable(dockhil main.cpp command_sender.cpp)
+target_link_libraries(dockhil PRIVATE dockhil_app_common dockhil_validation dockhil_hil dockhil_command_auth dockhil_lcmtypes dockhil_options)
+target_compile_definitions(dockhil PRIVATE DOCKHIL_VERSION="${PROJECT_VERSION}")
 set_target_properties(dockhil PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
-add_executable(dockhil-vrig vrig_main.cpp app_common.cpp)
-target_link_libraries(dockhil-vrig PRIVATE dockhil_vrig dockhil_validation dockhil_options)
-target_compile_definitions(dockhil-vrig PRIVATE DOCKHIL_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/validation.yaml")
+add_executable(dockhil-vrig vrig_main.cpp)
+target_link_libraries(dockhil-vrig PRIVATE dockhil_app_common dockhil_vrig dockhil_validation dockhil_options)
 set_target_properties(dockhil-vrig PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
-add_executable(dockhild dockhild_main.cpp daemon_support.cpp app_common.cpp)
-target_link_libraries(dockhild PRIVATE dockhil_exec dockhil_telemetry dockhil_options)
+add_executable(dockhild dockhild_main.cpp daemon_support.cpp)
+target_link_libraries(dockhild PRIVATE dockhil_app_common dockhil_exec dockhil_telemetry dockhil_options)
 target_include_directories(dockhild PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(dockhild PRIVATE DOCKHIL_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/validation.yaml")
 set_target_properties(dockhild PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+# The build tree's marker beside the programs: the checkout's reference config, for running
+# build/<preset>/dockhil without --config. A file in the build tree, never installed.
+file(GENERATE OUTPUT "$<TARGET_FILE_DIR:dockhil>/dockhil-build-tree-config.txt"
+     CONTENT "${PROJECT_SOURCE_DIR}/config/validation.yaml\n")

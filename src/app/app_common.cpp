@@ -2,8 +2,113 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
+
+// The install layout this was built for (src/app/CMakeLists.txt): the reference config at the
+// install prefix, and the same directory relative to the installed executable's directory.
+#ifndef DOCKHIL_INSTALLED_CONFIG
+#error "DOCKHIL_INSTALLED_CONFIG (the installed reference config) must be defined by the build"
+#endif
+#ifndef DOCKHIL_BINDIR_TO_CONFIGDIR
+#error "DOCKHIL_BINDIR_TO_CONFIGDIR (bindir -> the installed config directory) must be defined by the build"
+#endif
 
 namespace dockhil::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kConfigEnv = "DOCKHIL_CONFIG";
+
+bool isFile(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec);
+}
+
+/// The directory of the running executable, or "" when /proc/self/exe cannot be read.
+fs::path exeDir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path() : exe.parent_path();
+}
+
+}  // namespace
+
+std::vector<ConfigPlace> defaultConfigPlaces() {
+  std::vector<ConfigPlace> places;
+  const char* env = std::getenv(kConfigEnv);
+  if (env != nullptr && *env != '\0')
+    places.push_back({std::string("$") + kConfigEnv, env, ""});
+  else
+    places.push_back({std::string("$") + kConfigEnv, "", "not set"});
+
+  const fs::path dir = exeDir();
+  if (dir.empty()) {
+    places.push_back({"build tree", "", "/proc/self/exe unreadable"});
+    places.push_back({"installed", "", "/proc/self/exe unreadable"});
+  } else {
+    // A build tree has the marker beside its executables (one line: the checkout's config).
+    const fs::path marker = dir / kBuildTreeMarker;
+    std::ifstream in(marker);
+    std::string line;
+    if (in && std::getline(in, line) && !line.empty())
+      places.push_back({"build tree", line, ""});
+    else
+      places.push_back({"build tree", "", "no " + marker.string()});
+    places.push_back(
+        {"installed", (dir / DOCKHIL_BINDIR_TO_CONFIGDIR / "validation.yaml").lexically_normal().string(), ""});
+  }
+  if (places.back().path != DOCKHIL_INSTALLED_CONFIG) places.push_back({"installed", DOCKHIL_INSTALLED_CONFIG, ""});
+  return places;
+}
+
+std::string resolveConfig(const std::string& path) {
+  if (!path.empty() && path != DOCKHIL_DEFAULT_CONFIG) return path;
+  const std::vector<ConfigPlace> places = defaultConfigPlaces();
+  const ConfigPlace& env = places.front();
+  if (!env.path.empty()) {
+    if (isFile(env.path)) return env.path;
+    throw config::ConfigError(std::string(kConfigEnv) + "=" + env.path +
+                              ": no such file (unset it for the default lookup, or pass --config FILE)");
+  }
+  std::string tried;
+  for (const ConfigPlace& p : places) {
+    if (!p.path.empty() && isFile(p.path)) return p.path;
+    tried += "\n  " + p.origin + ": " + (p.path.empty() ? p.note : p.path + " (no such file)");
+  }
+  throw config::ConfigError("no rig configuration found; looked at, in order:" + tried +
+                            "\npass --config FILE or set " + kConfigEnv + " (see docs/install.md)");
+}
+
+std::string defaultConfigHelp(const std::string& indent) {
+  const std::vector<ConfigPlace> places = defaultConfigPlaces();
+  std::string used;
+  std::string lines;
+  for (const ConfigPlace& p : places) {
+    std::string state;
+    if (p.path.empty()) {
+      state = "(" + p.note + ")";
+    } else if (!used.empty()) {
+      state = p.path;
+    } else if (isFile(p.path)) {
+      used = p.path;
+      state = p.path + "  <- used";
+    } else if (&p == &places.front()) {
+      used = p.path;
+      state = p.path + "  (no such file: an error)";
+    } else {
+      state = p.path + "  (no such file)";
+    }
+    std::string origin = p.origin;
+    origin.resize(17, ' ');
+    lines += indent + "  " + origin + state + "\n";
+  }
+  return indent + "Without --config, the first of these that exists (docs/install.md):\n" + lines +
+         (used.empty() ? indent + "None exists here: pass --config FILE.\n" : "");
+}
 
 std::string flagValue(int& i, int argc, char** argv, const char* flag) {
   if (i + 1 >= argc) throw UsageError(std::string(flag) + " needs a value");
@@ -14,6 +119,7 @@ bool rigFlag(const std::string& arg, int& i, int argc, char** argv, std::string&
              std::vector<std::string>& overrides) {
   if (arg == "--config") {
     config = flagValue(i, argc, argv, "--config");
+    if (config.empty()) throw UsageError("--config needs a file name, not ''");
   } else if (arg == "--set") {
     overrides.push_back(flagValue(i, argc, argv, "--set"));
   } else {
@@ -33,7 +139,7 @@ double parseSeconds(const std::string& flag, const std::string& text, bool allow
 
 LoadedRig loadRig(const std::string& path, const std::vector<std::string>& overrides) {
   LoadedRig r;
-  r.cfg = config::loadRigConfig(path, overrides);
+  r.cfg = config::loadRigConfig(resolveConfig(path), overrides);
   r.geometry = config::loadPlatform(r.cfg);
   config::resolveMounting(r.cfg, r.geometry);
   r.kin = std::make_unique<model::StewartKinematics>(r.geometry);

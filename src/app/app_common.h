@@ -13,6 +13,12 @@
 #include "dockhil/io/can_port.h"
 #include "dockhil/model/stewart.h"
 
+/// Transitional, for main.cpp and dockhild_main.cpp, which splice this into their usage text and
+/// use it as the --config default: it is not a path but "look the default up"
+/// (resolveConfig()). New code starts from an empty string and prints defaultConfigHelp().
+#define DOCKHIL_DEFAULT_CONFIG \
+  "$DOCKHIL_CONFIG, else the build tree's or the installed reference; docs/install.md"
+
 namespace dockhil::app {
 
 inline constexpr int kExitUsageOrConfig = 2;
@@ -24,11 +30,32 @@ struct UsageError : std::runtime_error {
 
 /// argv[i + 1] for a flag that needs a value (advances i); UsageError naming the flag otherwise.
 std::string flagValue(int& i, int argc, char** argv, const char* flag);
-/// Handles the flags every program takes, --config FILE and --set KEY=VALUE; false for others.
+/// Handles the flags every program takes, --config FILE (not empty) and --set KEY=VALUE; false
+/// for others.
 bool rigFlag(const std::string& arg, int& i, int argc, char** argv, std::string& config,
              std::vector<std::string>& overrides);
 /// A number of seconds (> 0, or >= 0 with allow_zero); UsageError naming the flag otherwise.
 double parseSeconds(const std::string& flag, const std::string& text, bool allow_zero = false);
+
+/// The places a program looks for its rig configuration when --config is not given, in order
+/// (docs/install.md): $DOCKHIL_CONFIG when set; in a build tree, the checkout's
+/// config/validation.yaml, named by the file kBuildTreeMarker beside the executable; the reference
+/// installed beside the executable (<exe dir>/<bindir -> datadir>/dockhil/config/validation.yaml);
+/// the reference at the install prefix this was built for. The executable is /proc/self/exe.
+struct ConfigPlace {
+  std::string origin;  ///< e.g. "$DOCKHIL_CONFIG", "build tree", "installed"
+  std::string path;    ///< empty when the place does not apply (e.g. $DOCKHIL_CONFIG unset)
+  std::string note;    ///< why it does not apply, or ""
+};
+inline constexpr const char* kBuildTreeMarker = "dockhil-build-tree-config.txt";
+std::vector<ConfigPlace> defaultConfigPlaces();
+/// The configuration file to load: `path` itself unless it is "" or DOCKHIL_DEFAULT_CONFIG;
+/// otherwise $DOCKHIL_CONFIG when set (it must exist), else the first of defaultConfigPlaces()
+/// that exists. config::ConfigError (exit 2) naming every place tried when there is none.
+std::string resolveConfig(const std::string& path);
+/// --help text for the default of --config: the places in order, which one is used now. Each
+/// line starts with `indent`.
+std::string defaultConfigHelp(const std::string& indent);
 
 /// A configuration with its platform resolved.
 struct LoadedRig {
@@ -36,6 +63,7 @@ struct LoadedRig {
   model::StewartGeometry geometry;
   std::unique_ptr<model::StewartKinematics> kin;
 };
+/// Loads resolveConfig(path) (so "" or DOCKHIL_DEFAULT_CONFIG means the default lookup).
 LoadedRig loadRig(const std::string& path, const std::vector<std::string>& overrides);
 
 /// The SocketCAN ports of cfg.can.buses, in order (ports[i] and sockets[i] are bus i).

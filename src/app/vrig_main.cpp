@@ -39,7 +39,8 @@ const char* kUsage =
     "config/validation.yaml). The platform starts at rest at the scenario's start pose.\n"
     "\n"
     "Options:\n"
-    "  --config FILE        Rig configuration (default: " DOCKHIL_DEFAULT_CONFIG ").\n"
+    "  --config FILE        Rig configuration.\n"
+    "%s"
     "  --set KEY=VALUE      Override a configuration key (repeatable), e.g. --set can.clock=free.\n"
     "  --clock MODE         lockstep: advance one period per SYNC round and acknowledge it\n"
     "                       (deterministic; what `dockhil validate --backend can` needs);\n"
@@ -61,7 +62,7 @@ const char* kUsage =
     "error (e.g. an interface that does not exist).\n";
 
 struct Options {
-  std::string config = DOCKHIL_DEFAULT_CONFIG;
+  std::string config;  // "": the default lookup (app::resolveConfig)
   std::vector<std::string> overrides;
   std::string clock;
   std::vector<dockhil::vrig::Fault> faults;
@@ -69,7 +70,10 @@ struct Options {
   bool quiet = false;
 };
 
-void printUsage(FILE* f) { std::fprintf(f, kUsage, dockhil::vrig::faultKindsHelp()); }
+void printUsage(FILE* f) {
+  const std::string config_help = dockhil::app::defaultConfigHelp("                       ");
+  std::fprintf(f, kUsage, config_help.c_str(), dockhil::vrig::faultKindsHelp());
+}
 
 Options parse(int argc, char** argv) {
   Options o;
@@ -114,7 +118,7 @@ int run(const Options& o) {
   if (!o.clock.empty()) overrides.push_back("can.clock=" + o.clock);
   app::LoadedRig loaded = app::loadRig(o.config, overrides);
   const config::RigConfig& cfg = loaded.cfg;
-  if (!cfg.can.present) throw config::ConfigError(o.config + ": no can: section (the virtual rig needs its buses)");
+  if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (the virtual rig needs its buses)");
   const model::StewartKinematics& kin = *loaded.kin;
   const model::Pose start = validation::scenarioStartPose(cfg, kin);
   app::Buses buses;
