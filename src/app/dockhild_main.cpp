@@ -46,7 +46,7 @@ const char* kUsage =
     "commands (arm, start, stop, reset, tare). See docs/executive.md.\n"
     "\n"
     "Options:\n"
-    "  --config FILE        Rig configuration (default: " DOCKHIL_DEFAULT_CONFIG ").\n"
+    "  --config FILE        Rig configuration (default: see below).\n"
     "  --set KEY=VALUE      Override a configuration key (repeatable).\n"
     "  --summary FILE       Write the run summary (JSON) here (default: executive.summary_file).\n"
     "  --exit-on-fault      Leave the loop 0.2 s after a fault latched (tests, CI); default: hold\n"
@@ -65,7 +65,7 @@ const char* kUsage =
     "summary and stderr name the cause), 5 the lockstep virtual rig stopped answering.\n";
 
 struct Options {
-  std::string config = DOCKHIL_DEFAULT_CONFIG;
+  std::string config;  ///< "" = the default lookup (app::resolveConfig)
   std::vector<std::string> overrides;
   std::string summary;
   bool exit_on_fault = false;
@@ -93,6 +93,7 @@ Options parse(int argc, char** argv) {
       o.quiet = true;
     } else if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
+      std::fputs(dockhil::app::defaultConfigHelp("  ").c_str(), stdout);
       std::exit(kExitDone);
     } else {
       throw UsageError("unknown option '" + a + "'");
@@ -149,15 +150,15 @@ int run(const Options& o) {
   using namespace dockhil;
   app::LoadedRig loaded = app::loadRig(o.config, o.overrides);
   const config::RigConfig& cfg = loaded.cfg;
-  if (!cfg.can.present) throw config::ConfigError(o.config + ": no can: section (the daemon needs its buses)");
-  if (!cfg.executive.present) throw config::ConfigError(o.config + ": no executive: section");
+  if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (the daemon needs its buses)");
+  if (!cfg.executive.present) throw config::ConfigError(cfg.file + ": no executive: section");
   const model::StewartGeometry& geometry = loaded.geometry;
   const model::StewartKinematics& kin = *loaded.kin;
   if (!cfg.executive.commands.key_file.empty()) {  // refuse a bad key before touching the buses
     try {
       (void)exec::loadCommandKey(cfg.executive.commands.key_file);
     } catch (const exec::CommandKeyError& e) {
-      throw config::ConfigError(o.config + ": executive.commands.key_file: " + e.what());
+      throw config::ConfigError(cfg.file + ": executive.commands.key_file: " + e.what());
     }
   }
   app::Buses buses = app::openBuses(cfg);

@@ -37,7 +37,7 @@ const char* kUsage =
     "  version     Print the version.\n"
     "\n"
     "validate options:\n"
-    "  --config FILE      Rig configuration (default: " DOCKHIL_DEFAULT_CONFIG ").\n"
+    "  --config FILE      Rig configuration (default: see below).\n"
     "  --set KEY=VALUE    Override one configuration key, e.g. --set compensation.kp=0.8\n"
     "                     (repeatable; the key must exist in the file).\n"
     "  --sweep            Run the grid validation.sweep.modes x validation.sweep.kp and print a table.\n"
@@ -56,7 +56,7 @@ const char* kUsage =
     "fault (drive EMCY, heartbeat loss, stale sensor, ...; the message names it).\n";
 
 struct Options {
-  std::string config = DOCKHIL_DEFAULT_CONFIG;
+  std::string config;  ///< "" = the default lookup (app::resolveConfig)
   std::vector<std::string> overrides;
   std::string json;
   bool sweep = false;
@@ -88,6 +88,7 @@ Options parseValidate(int argc, char** argv) {
       o.connect_timeout_s = dockhil::app::parseSeconds("--connect-timeout", value("--connect-timeout"));
     } else if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
+      std::fputs(dockhil::app::defaultConfigHelp("  ").c_str(), stdout);
       std::exit(kExitPassed);
     } else {
       throw UsageError("unknown option '" + a + "' for validate");
@@ -130,7 +131,7 @@ int runValidate(const Options& o) {
   bool all_passed = true;
   if (o.can) {
     if (o.sweep) throw UsageError("--sweep runs in process only (drop --backend can)");
-    if (!cfg.can.present) throw config::ConfigError(o.config + ": no can: section (needed for --backend can)");
+    if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (needed for --backend can)");
     dockhil::app::Buses buses = dockhil::app::openBuses(cfg);
     hil::SocketWaiter waiter(buses.raw);
     hil::CanRigOptions ro;
