@@ -1,18 +1,29 @@
 #!/usr/bin/env bash
-# Dependency rules that hold today (shared style, "Dependency rules worth keeping"), checked on the
-# include lines; the link side is in the CMake targets (cmake --graphviz). Run from the source root.
+# Dependency rules (shared style, "Dependency rules worth keeping"), checked on the include lines;
+# the link side is in the CMake targets (cmake --graphviz, docs/architecture.md). Run from the
+# source root. dockhil/error.h (the exception family's root, standard library only) is allowed
+# everywhere.
 #   - The model is pure: include/dockhil/model and src/model include only model headers.
-#   - Bus protocols know no physics: include/dockhil/io and src/io include only io headers and
-#     the shared value types, model/types.h.
+#   - Bus protocols know no physics: io includes only io headers and model/types.h.
+#   - The rig boundary is plain data: rig includes only model/types.h.
+#   - The executive runs rigs and never knows which one: exec includes no hil, sim, vrig or
+#     validation header.
+#   - A backend knows no experiment: hil and sim include no validation header.
 set -u
 status=0
-includes() { grep -rnE '#include +[<"]dockhil/' "$@"; }
+includes() { grep -rnE '#include +[<"]dockhil/' "$@" | grep -vE '[<"]dockhil/error\.h'; }
+rule() {  # rule DESCRIPTION BAD_LINES
+  if [ -n "$2" ]; then echo "$1:"; echo "$2"; status=1; fi
+}
 
-bad=$(includes include/dockhil/model src/model | grep -vE '[<"]dockhil/model/')
-if [ -n "$bad" ]; then echo "model includes a header outside model/:"; echo "$bad"; status=1; fi
+rule "model includes a header outside model/" "$(includes include/dockhil/model src/model | grep -vE '[<"]dockhil/model/')"
+rule "io includes a header other than io/ and model/types.h" \
+  "$(includes include/dockhil/io src/io | grep -vE '[<"]dockhil/(io/|model/types\.h)')"
+rule "rig includes a header other than rig/ and model/types.h" \
+  "$(includes include/dockhil/rig src/rig | grep -vE '[<"]dockhil/(rig/|model/types\.h)')"
+rule "exec includes a rig implementation or the experiment" \
+  "$(includes include/dockhil/exec src/exec | grep -E '[<"]dockhil/(hil|sim|vrig|validation)/')"
+rule "a backend includes the experiment" "$(includes include/dockhil/hil src/hil include/dockhil/sim src/sim | grep -E '[<"]dockhil/validation/')"
 
-bad=$(includes include/dockhil/io src/io | grep -vE '[<"]dockhil/(io/|model/types\.h)')
-if [ -n "$bad" ]; then echo "io includes a header other than io/ and model/types.h:"; echo "$bad"; status=1; fi
-
-[ "$status" -eq 0 ] && echo "include rules: model pure, io on model/types.h only"
+[ "$status" -eq 0 ] && echo "include rules: model pure, io and rig on model/types.h only, exec without rigs or experiment, backends without experiment"
 exit "$status"
