@@ -248,6 +248,7 @@ int main(int argc, char** argv) {
   try {
     if (cmd == "-h" || cmd == "--help" || cmd == "help") {
       std::fputs(kUsage, stdout);
+      std::fputs(dockhil::app::defaultConfigHelp("  ").c_str(), stdout);
       return kExitPassed;
     }
     if (cmd == "version" || cmd == "--version") {

@@ -18,7 +18,8 @@ PlantRig::PlantRig(const PlantRigParams& params, const model::StewartKinematics&
                    const model::Pose& start_top_in_base)
     : params_(params), plant_(params.plant, kinematics), supervisor_(params.stale_after_periods) {
   plant_.reset(0.0, start_top_in_base);
-  in_.leg_actual_m = plant_.legs().position();
+  legs_at_sync_ = plant_.legs().position();
+  in_.leg_actual_m = legs_at_sync_;
 }
 
 void PlantRig::activate(double /*t_s*/) {
@@ -27,7 +28,7 @@ void PlantRig::activate(double /*t_s*/) {
 }
 
 void PlantRig::hold() {
-  pending_ = plant_.legs().position();
+  pending_ = legs_at_sync_;
   have_pending_ = true;
 }
 
@@ -81,7 +82,7 @@ const rig::RigInput& PlantRig::read(double t_s) {
     in_.fault = f;
     phase_ = rig::DrivePhase::kFaulted;
   }
-  in_.leg_actual_m = plant_.legs().position();
+  in_.leg_actual_m = legs_at_sync_;
   std::uint16_t sw = kSwSwitchOnDisabled;
   switch (phase_) {
     case rig::DrivePhase::kOff: sw = kSwSwitchOnDisabled; break;
@@ -108,6 +109,7 @@ bool PlantRig::endCycle() {
   // Plant time from the cycle count (no accumulated rounding of t += T).
   const double t = static_cast<double>(cycles_) * params_.period_s;
   if (have_pending_) plant_.commandLegs(t, pending_);
+  legs_at_sync_ = plant_.legs().position();  // a drive reports its position as sampled at SYNC
   ++cycles_;
   plant_.advance(static_cast<double>(cycles_) * params_.period_s);
   return true;

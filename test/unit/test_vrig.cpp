@@ -392,10 +392,13 @@ TEST(Rigs, TheCanAndThePlantRigGiveTheExecutiveIdenticalInputsForTheSamePlant) {
   ASSERT_GT(can.stream_started_at, plant.stream_started_at) << "the CAN boot takes periods";
   const std::size_t n = std::min(can.inputs.size() - can.stream_started_at, plant.inputs.size() - plant.stream_started_at);
   ASSERT_GT(n, 2000u);
-  std::size_t fresh = 0;
+  std::size_t fresh = 0, compared = 0;
   for (std::size_t k = 0; k < n; ++k) {
     const rig::RigInput& c = can.inputs[can.stream_started_at + k];
     const rig::RigInput& p = plant.inputs[plant.stream_started_at + k];
+    // Up to the orderly end (the drives shut down: a CiA 402 drive and the plant's differ there).
+    if (p.drives != rig::DrivePhase::kOperational) break;
+    ++compared;
     ASSERT_EQ(c.sensor.fresh, p.sensor.fresh) << "tick " << k << " after the stream start";
     ASSERT_EQ(c.sensor.valid, p.sensor.valid) << k;
     ASSERT_EQ(c.sensor.stale, p.sensor.stale) << k;
@@ -409,7 +412,8 @@ TEST(Rigs, TheCanAndThePlantRigGiveTheExecutiveIdenticalInputsForTheSamePlant) {
     ASSERT_FALSE(c.fault.active()) << c.fault.text;
     fresh += c.sensor.fresh ? 1 : 0;
   }
-  EXPECT_GT(fresh, n - 5) << "one new sample per period";
+  EXPECT_GT(compared, 2500u) << "tare, run and the return home";
+  EXPECT_GT(fresh, compared - 5) << "one new sample per period";
 }
 
 }  // namespace
