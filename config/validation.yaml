@@ -162,6 +162,7 @@ executive:                      # the daemon (dockhild); docs/executive.md
     channel_prefix: DOCKHIL_
     decimation: 1               # spacecraft, wrench, platform: every tick
     stats_decimation: 100       # loop statistics and state: every 100th tick
+    log_file: ""                # complete LCM log written by the daemon itself ("" = none)
   commands:
     key_file: ""                # HMAC-SHA256 key (hex, chmod 600); "" = LCM commands refused
     channel: DOCKHIL_COMMAND

@@ -1,8 +1,9 @@
 #!/usr/bin/python3
-"""Summarise and plot an lcm-logger log of the dockhil telemetry channels (docs/telemetry.md).
+"""Summarise and plot an LCM log of the dockhil telemetry channels (docs/telemetry.md): the
+daemon's complete log (executive.telemetry.log_file) or an lcm-logger log.
 
 Reads the LCM log file format itself (no LCM Python bindings needed): each event is a 28-byte
-big-endian header -- sync word 0xEDA1DA01 (u32), event number (u64), receive time in us (u64),
+big-endian header -- sync word 0xEDA1DA01 (u32), event number (u64), timestamp in us (u64),
 channel name length (u32), data length (u32) -- followed by the channel name and the data.
 Messages are decoded with the Python types that lcm-gen generates into the build tree
 (lcmtypes/CMakeLists.txt), recognised by their fingerprint, so any channel prefix works.
@@ -14,8 +15,10 @@ Prints messages per channel and the gaps in each channel's seq numbers, and writ
   legs.png          leg target and actual lengths, and the tracking error
   loop.png          wake-up latency and compute time (p50/p99/max per window), overruns
 
-Time axis: the messages' utime (the loop's CLOCK_MONOTONIC, us) relative to the earliest one,
-or with --time log the logger's receive time.
+Time axis: the executive's time of each message, t_s (spacecraft_state_t: the dynamics time of
+the state), s; with --time utime the messages' utime (wall clock of the tick, us since the epoch)
+relative to the earliest one; with --time log the log's event timestamps (the tick's utime in
+the daemon's own log, the receive time in an lcm-logger log) relative to the earliest one.
 
 Usage: tools/plot_log.py LOG [--types DIR] [--out DIR] [--no-plots] [--fail-on-gaps]
   --types DIR     generated Python types (the folder holding dockhil_lcm/); default
@@ -175,10 +178,13 @@ def make_plots(channels, out_dir, time_source):
     if time_source == "log":
         t0 = min(lu for lu, _ in every)
         tsec = lambda lu, m: (lu - t0) * 1e-6  # noqa: E731
-    else:
+    elif time_source == "utime":
         t0 = min(m.utime for _, m in every)
         tsec = lambda lu, m: (m.utime - t0) * 1e-6  # noqa: E731
-    xlabel = "time [s] (" + ("logger receive time" if time_source == "log" else "loop utime") + ")"
+    else:
+        tsec = lambda lu, m: m.t_s  # noqa: E731
+    xlabel = "time [s] (" + {"log": "log timestamps", "utime": "wall clock of the tick",
+                             "exec": "executive time t_s"}[time_source] + ")"
     os.makedirs(out_dir, exist_ok=True)
     written = []
 
@@ -280,13 +286,14 @@ def make_plots(channels, out_dir, time_source):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("log", help="lcm-logger log file")
+    ap.add_argument("log", help="LCM log file (the daemon's complete log or an lcm-logger log)")
     ap.add_argument("--types", default=os.environ.get("DOCKHIL_LCM_PYTHON",
                                                       os.path.join(REPO, "build", "release", "lcmtypes", "python")),
                     help="folder holding the generated dockhil_lcm Python package")
     ap.add_argument("--out", help="output folder for the PNGs (default: LOG minus extension + _plots)")
-    ap.add_argument("--time", choices=("utime", "log"), default="utime",
-                    help="time axis: the messages' loop utime (default) or the logger's receive time")
+    ap.add_argument("--time", choices=("exec", "utime", "log"), default="exec",
+                    help="time axis: the executive's time t_s (default), the messages' wall-clock "
+                         "utime, or the log's event timestamps")
     ap.add_argument("--no-plots", action="store_true", help="print the summary only")
     ap.add_argument("--fail-on-gaps", action="store_true", help="exit 1 if any channel has seq gaps")
     args = ap.parse_args(argv)

@@ -48,6 +48,7 @@ ExecConfig readExecConfig(Reader e) {
     out.telemetry.channel_prefix = t.string("channel_prefix");
     out.telemetry.decimation = static_cast<int>(t.integer("decimation", Range::closed(1, 100000)));
     out.telemetry.stats_decimation = static_cast<int>(t.integer("stats_decimation", Range::closed(1, 100000)));
+    if (t.has("log_file")) out.telemetry.log_file = t.string("log_file");
     t.finish();
   }
   {

@@ -1,8 +1,11 @@
 #include "dockhil/telemetry/publisher.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -16,9 +19,6 @@
 #include "dockhil_lcm/wrench_t.hpp"
 
 namespace dockhil::telemetry {
-
-static_assert(std::is_trivially_copyable_v<TelemetrySample>, "TelemetrySample must stay plain data");
-static_assert(std::is_trivially_copyable_v<TelemetryEvent>, "TelemetryEvent must stay plain data");
 
 const char* channelSuffix(Channel channel) noexcept {
   switch (channel) {
@@ -64,6 +64,7 @@ const PublisherConfig& checked(const PublisherConfig& c) {
   }
   if (c.channel_prefix.empty()) throw std::invalid_argument("telemetry: channel_prefix: must not be empty");
   if (c.idle_sleep.count() <= 0) throw std::invalid_argument("telemetry: idle_sleep: must be > 0");
+  if (c.log_flush_every.count() <= 0) throw std::invalid_argument("telemetry: log_flush_every: must be > 0");
   return c;
 }
 
@@ -126,6 +127,90 @@ struct Publisher::Impl {
     latency_window.reserve(window + config.sample_ring_capacity);
     compute_window.reserve(window + config.sample_ring_capacity);
     buffer.resize(4096);
+    for (std::size_t c = 0; c < kPublishedChannels; ++c) log_events[c].channel = channels[c];
+    log_path = config.log_path;
+    if (!log_path.empty()) openLog("w");
+  }
+
+  // ---- the complete log file (publisher thread only) ----------------------------------------
+
+  void openLog(const char* mode) {
+    errno = 0;
+    auto file = std::make_unique<lcm::LogFile>(log_path, mode);
+    if (!file->good()) {
+      const int err = errno;
+      throw std::runtime_error("telemetry: cannot open the log file '" + log_path + "' for writing" +
+                               (err != 0 ? std::string(": ") + std::strerror(err) : std::string()));
+    }
+    log = std::move(file);
+    log_failing = false;
+  }
+
+  void ensureLogOpen() {
+    if (!log_path.empty() && !log) openLog("a");
+  }
+
+  void writeLog(std::size_t c, int size, std::int64_t utime_us) {
+    lcm::LogEvent& ev = log_events[c];
+    ev.timestamp = utime_us;
+    ev.datalen = size;
+    ev.data = buffer.data();
+    errno = 0;
+    if (log->writeEvent(&ev) == 0) {
+      ++log_pending[c];
+    } else {
+      noteLogFailure(errno);
+    }
+  }
+
+  void noteLogFailure(int err) {
+    if (log_failed == 0) log_failed_errno = err;
+    ++log_failed;
+  }
+
+  /// Flushes the log and settles the accounting: the messages written since the previous flush
+  /// are `logged` if everything went through, otherwise all of them count as possibly missing.
+  void flushLog() {
+    if (!log) return;
+    std::uint64_t pending = 0;
+    for (const auto p : log_pending) pending += p;
+    if (pending == 0 && log_failed == 0) return;
+    std::FILE* f = log->getFilePtr();
+    errno = 0;
+    const bool flushed = std::fflush(f) == 0;
+    const int flush_errno = errno;
+    const bool ok = flushed && std::ferror(f) == 0 && log_failed == 0;
+    if (ok) {
+      for (std::size_t c = 0; c < kPublishedChannels; ++c) {
+        logged[c].fetch_add(log_pending[c], std::memory_order_relaxed);
+      }
+      log_failing = false;
+    } else {
+      const std::uint64_t lost = pending + log_failed;
+      log_errors.fetch_add(lost, std::memory_order_relaxed);
+      lost_since_open += lost;
+      const int err = log_failed > 0 ? log_failed_errno : flush_errno;
+      if (!log_failing) {  // once per episode of failures; the total is reported at the close
+        std::fprintf(stderr, "dockhil telemetry: writing the log file '%s' failed: %s (%llu messages may be missing)\n",
+                     log_path.c_str(), err != 0 ? std::strerror(err) : "I/O error",
+                     static_cast<unsigned long long>(lost));
+      }
+      log_failing = true;
+      std::clearerr(f);
+    }
+    log_pending.fill(0);
+    log_failed = 0;
+  }
+
+  void closeLog() {
+    if (!log) return;
+    flushLog();
+    if (lost_since_open > 0) {
+      std::fprintf(stderr, "dockhil telemetry: log file '%s' closed incomplete: %llu messages may be missing\n",
+                   log_path.c_str(), static_cast<unsigned long long>(lost_since_open));
+    }
+    log.reset();
+    lost_since_open = 0;
   }
 
   template <typename Msg>
@@ -138,6 +223,13 @@ struct Publisher::Impl {
     if (!encoded || lcm->publish(channels[c], buffer.data(), static_cast<unsigned>(size)) != 0) {
       publish_errors.fetch_add(1, std::memory_order_relaxed);
     }
+    if (log) {
+      if (encoded) {
+        writeLog(c, size, msg.utime);
+      } else {
+        noteLogFailure(0);  // nothing valid to write: missing from the log too
+      }
+    }
     // The seq advances even on failure so that a receiver sees the loss as a gap.
     published[c].fetch_add(1, std::memory_order_relaxed);
   }
@@ -145,6 +237,7 @@ struct Publisher::Impl {
   void handleEvent(const TelemetryEvent& e) {
     event.utime = e.utime_us;
     event.tick = e.tick;
+    event.t_s = e.t_s;
     event.severity = static_cast<std::int8_t>(e.severity);
     event.code.assign(textView(e.code));
     event.text.assign(textView(e.text));
@@ -206,6 +299,7 @@ struct Publisher::Impl {
     have_state = true;
     state.utime = s.utime_us;
     state.tick = s.tick;
+    state.t_s = s.t_s;
     state.state.assign(textView(s.state.name));
     state.fault_cause.assign(textView(s.state.fault_cause));
     state.armed = s.state.armed;
@@ -237,6 +331,7 @@ struct Publisher::Impl {
     const auto& d = s.wrench;
     m.utime = s.utime_us;
     m.tick = s.tick;
+    m.t_s = s.t_s;
     copyArray(m.raw_force_N, d.raw_force_N);
     copyArray(m.raw_torque_Nm, d.raw_torque_Nm);
     copyArray(m.force_N, d.force_N);
@@ -252,6 +347,7 @@ struct Publisher::Impl {
     const auto& d = s.platform;
     m.utime = s.utime_us;
     m.tick = s.tick;
+    m.t_s = s.t_s;
     copyArray(m.cmd_position_m, d.cmd_position_m);
     copyArray(m.cmd_quat_wxyz, d.cmd_quat_wxyz);
     copyArray(m.comp_position_m, d.comp_position_m);
@@ -265,6 +361,7 @@ struct Publisher::Impl {
     auto& m = loop;
     m.utime = s.utime_us;
     m.tick = s.tick;
+    m.t_s = s.t_s;
     m.period_s = s.loop.period_s;
     m.window_ticks = static_cast<std::int32_t>(latency_window.size());
     m.latency_max_us = latency_window.empty() ? 0.0 : *std::max_element(latency_window.begin(), latency_window.end());
@@ -289,6 +386,17 @@ struct Publisher::Impl {
   std::array<std::atomic<std::uint64_t>, kPublishedChannels> published{};
   std::atomic<std::uint64_t> publish_errors{0};
   std::vector<std::uint8_t> buffer;
+
+  std::string log_path;
+  std::unique_ptr<lcm::LogFile> log;                        // open while logging; null otherwise
+  std::array<lcm::LogEvent, kPublishedChannels> log_events{};  // channel names set once
+  std::array<std::uint64_t, kPublishedChannels> log_pending{};  // written since the last flush
+  std::uint64_t log_failed = 0;                             // failed writes since the last flush
+  int log_failed_errno = 0;
+  bool log_failing = false;                                 // the last flush failed (report once)
+  std::uint64_t lost_since_open = 0;
+  std::array<std::atomic<std::uint64_t>, kPublishedChannels> logged{};
+  std::atomic<std::uint64_t> log_errors{0};
 
   bool have_last_tick = false;
   std::int64_t last_tick = 0;
@@ -318,7 +426,13 @@ Publisher::Publisher(PublisherConfig config, lcm::LCM& lcm)
       events_(config_.event_ring_capacity),
       impl_(std::make_unique<Impl>(config_, &lcm)) {}
 
-Publisher::~Publisher() { stop(); }
+Publisher::~Publisher() {
+  try {
+    stop();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "dockhil telemetry: %s\n", e.what());
+  }
+}
 
 bool Publisher::submit(const TelemetrySample& sample) noexcept { return samples_.push(sample); }
 
@@ -327,9 +441,16 @@ bool Publisher::submitEvent(const TelemetryEvent& event) noexcept { return event
 bool Publisher::submitEvent(std::int64_t utime_us, std::int64_t tick, Severity severity, std::string_view code,
                             std::string_view text, std::string_view state,
                             std::span<const double> values) noexcept {
+  return submitEvent(utime_us, tick, std::numeric_limits<double>::quiet_NaN(), severity, code, text, state, values);
+}
+
+bool Publisher::submitEvent(std::int64_t utime_us, std::int64_t tick, double t_s, Severity severity,
+                            std::string_view code, std::string_view text, std::string_view state,
+                            std::span<const double> values) noexcept {
   TelemetryEvent e;
   e.utime_us = utime_us;
   e.tick = tick;
+  e.t_s = t_s;
   e.severity = severity;
   copyText(e.code, code);
   copyText(e.text, text);
@@ -360,12 +481,15 @@ std::size_t Publisher::drain() {
 
 std::size_t Publisher::processPending() {
   if (running()) throw std::logic_error("telemetry: processPending() while the publisher thread runs");
+  impl_->ensureLogOpen();
   std::size_t total = 0;
   for (std::size_t n = drain(); n > 0; n = drain()) total += n;
+  impl_->flushLog();
   return total;
 }
 
 void Publisher::run() {
+  auto last_flush = std::chrono::steady_clock::now();
   for (;;) {
     const bool stopping = stop_requested_.load(std::memory_order_acquire);
     std::size_t n = 0;
@@ -376,6 +500,11 @@ void Publisher::run() {
       impl_->publish_errors.fetch_add(1, std::memory_order_relaxed);
       std::fprintf(stderr, "dockhil telemetry: %s\n", e.what());
     }
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_flush >= config_.log_flush_every) {
+      impl_->flushLog();
+      last_flush = now;
+    }
     if (n == 0) {
       if (stopping) return;  // everything submitted before stop() has been published
       std::this_thread::sleep_for(config_.idle_sleep);
@@ -385,14 +514,17 @@ void Publisher::run() {
 
 void Publisher::start() {
   if (running()) return;
+  impl_->ensureLogOpen();
   stop_requested_.store(false, std::memory_order_release);
   thread_ = std::thread([this] { run(); });
 }
 
 void Publisher::stop() {
-  if (!running()) return;
-  stop_requested_.store(true, std::memory_order_release);
-  thread_.join();
+  if (running()) {
+    stop_requested_.store(true, std::memory_order_release);
+    thread_.join();
+  }
+  impl_->closeLog();  // the thread has ended: this thread owns the log now
 }
 
 PublisherStats Publisher::stats() const noexcept {
@@ -405,6 +537,10 @@ PublisherStats Publisher::stats() const noexcept {
     s.published[c] = impl_->published[c].load(std::memory_order_relaxed);
   }
   s.publish_errors = impl_->publish_errors.load(std::memory_order_relaxed);
+  for (std::size_t c = 0; c < kPublishedChannels; ++c) {
+    s.logged[c] = impl_->logged[c].load(std::memory_order_relaxed);
+  }
+  s.log_errors = impl_->log_errors.load(std::memory_order_relaxed);
   return s;
 }
 

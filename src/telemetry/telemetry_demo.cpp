@@ -1,8 +1,9 @@
 // dockhil-telemetry-demo: publishes synthetic telemetry through the real Publisher at a fixed
 // rate, for trying lcm-spy (tools/lcm-spy.sh), lcm-logger and tools/plot_log.py without the
-// daemon or a rig. The loop sleeps to absolute CLOCK_MONOTONIC deadlines and reports its real
-// wake-up latency and compute time; everything else is made up: the two spacecraft close at
-// 5 cm/s, touch a spring of 2000 N/m at t = 1 s and rebound.
+// daemon or a rig. The loop sleeps to absolute CLOCK_MONOTONIC deadlines and reports each tick's
+// real wake-up latency and compute time, stamps utime with the wall clock (CLOCK_REALTIME) at
+// the wake-up and t_s with its own time; everything else is made up: the two spacecraft close
+// at 5 cm/s, touch a spring of 2000 N/m at t = 1 s and rebound.
 
 #include <time.h>
 
@@ -24,9 +25,9 @@ using dockhil::telemetry::PublisherConfig;
 using dockhil::telemetry::Severity;
 using dockhil::telemetry::TelemetrySample;
 
-std::int64_t nowNs() {
+std::int64_t nowNs(clockid_t clock = CLOCK_MONOTONIC) {
   timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
+  clock_gettime(clock, &ts);
   return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
 }
 
@@ -40,9 +41,10 @@ void sleepUntilNs(std::int64_t t_ns) {
 
 void usage(std::FILE* out) {
   std::fprintf(out,
-               "usage: dockhil-telemetry-demo [--duration S] [--rate HZ] [--url URL] [--prefix P]\n"
+               "usage: dockhil-telemetry-demo [--duration S] [--rate HZ] [--url URL] [--prefix P] [--log FILE]\n"
                "  publishes synthetic dockhil telemetry (all channels) for S seconds (default 3)\n"
-               "  at HZ ticks per second (default 1000) on URL (default udpm://239.255.76.67:7667?ttl=0)\n");
+               "  at HZ ticks per second (default 1000) on URL (default udpm://239.255.76.67:7667?ttl=0)\n"
+               "  and writes every published message to the LCM log FILE (default: none)\n");
 }
 
 }  // namespace
@@ -65,6 +67,8 @@ int main(int argc, char** argv) {
       config.lcm_url = argv[++i];
     } else if (arg == "--prefix" && has_value) {
       config.channel_prefix = argv[++i];
+    } else if (arg == "--log" && has_value) {
+      config.log_path = argv[++i];
     } else {
       usage(stderr);
       return 2;
@@ -95,6 +99,7 @@ int main(int argc, char** argv) {
       const std::int64_t deadline_ns = start_ns + k * period_ns;
       sleepUntilNs(deadline_ns);
       const std::int64_t wake_ns = nowNs();
+      const std::int64_t wall_us = nowNs(CLOCK_REALTIME) / 1000;
       const double t = static_cast<double>(k) * period_s;
 
       // Relative motion along the docking axis with a unilateral spring-damper contact.
@@ -105,12 +110,13 @@ int main(int argc, char** argv) {
       if ((force_N > 0.0) != in_contact) {
         in_contact = force_N > 0.0;
         const double values[] = {t, gap_m, gap_rate_mps};
-        publisher.submitEvent(wake_ns / 1000, k, Severity::kInfo, in_contact ? "contact_begin" : "contact_end",
+        publisher.submitEvent(wall_us, k, t, Severity::kInfo, in_contact ? "contact_begin" : "contact_end",
                               in_contact ? "contact: gap < 0" : "contact released", "running", values);
       }
 
-      s.utime_us = wake_ns / 1000;
+      s.utime_us = wall_us;
       s.tick = k;
+      s.t_s = t;
       copyText(s.state.name, k < static_cast<std::int64_t>(0.2 * rate_hz) ? "armed" : "running");
       s.state.armed = true;
       s.state.run_time_s = t;
@@ -154,11 +160,11 @@ int main(int argc, char** argv) {
     publisher.stop();
     const auto st = publisher.stats();
     std::printf("dockhil-telemetry-demo: %lld ticks, %llu samples dropped, %llu events, %lld overruns, "
-                "%llu publish errors\n",
+                "%llu publish errors, %llu log errors\n",
                 static_cast<long long>(ticks), static_cast<unsigned long long>(st.samples_dropped),
                 static_cast<unsigned long long>(st.events_submitted), static_cast<long long>(overruns),
-                static_cast<unsigned long long>(st.publish_errors));
-    return 0;
+                static_cast<unsigned long long>(st.publish_errors), static_cast<unsigned long long>(st.log_errors));
+    return st.log_errors == 0 ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dockhil-telemetry-demo: %s\n", e.what());
     return 3;

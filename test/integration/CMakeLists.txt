@@ -40,3 +40,14 @@ add_test(NAME daemon_cli_errors
                  $<TARGET_FILE:dockhil-vrig> $<TARGET_FILE:dockhil>
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(daemon_cli_errors PROPERTIES LABELS "integration")
+
+# tools/log_check.py against logs the real Publisher wrote (write_telemetry_log): the complete
+# log passes, a copy with a message removed is caught as a seq gap, and as a listener's log the
+# removed message is reported missed.
+add_executable(write_telemetry_log write_telemetry_log.cpp)
+target_link_libraries(write_telemetry_log PRIVATE dockhil_telemetry dockhil_options)
+add_test(NAME log_check
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_log_check.py $<TARGET_FILE:write_telemetry_log>
+                 ${PROJECT_SOURCE_DIR}/tools/log_check.py ${PROJECT_BINARY_DIR}/lcmtypes/python
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(log_check PROPERTIES LABELS "integration")

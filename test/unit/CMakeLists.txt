@@ -10,6 +10,7 @@ dockhil_add_test(NAME test_bus_load SOURCES test_bus_load.cpp LIBS dockhil::io L
 dockhil_add_test(NAME test_canopen SOURCES test_canopen.cpp LIBS dockhil::io LABELS unit)
 dockhil_add_test(NAME test_cia402 SOURCES test_cia402.cpp LIBS dockhil::io LABELS unit)
 dockhil_add_test(NAME test_vrig SOURCES test_vrig.cpp LIBS dockhil::vrig dockhil::hil LABELS integration)
+dockhil_add_test(NAME test_records SOURCES test_records.cpp LIBS dockhil::records LABELS unit)
 dockhil_add_test(NAME test_telemetry SOURCES test_telemetry.cpp LIBS dockhil::telemetry LABELS unit)
 dockhil_add_test(NAME test_command_auth SOURCES test_command_auth.cpp LIBS dockhil::command_auth LABELS unit)
 dockhil_add_test(NAME test_executive SOURCES test_executive.cpp LIBS dockhil::exec dockhil::vrig LABELS integration)

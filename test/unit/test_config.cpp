@@ -134,6 +134,30 @@ TEST(RigConfig, OverridesApplyAndBadOnesAreNamed) {
   EXPECT_NE(err.find("--set compensation.kp: expected a number (0, 10], got -1"), std::string::npos) << err;
 }
 
+TEST(RigConfig, TelemetryLogFileIsOptionalAndOverridable) {
+  // The reference file names the key with "" (no log).
+  const RigConfig ref = loadRigConfig(kRef);
+  ASSERT_TRUE(ref.executive.present);
+  EXPECT_EQ(ref.executive.telemetry.log_file, "");
+  // --set gives a path, kept as written (relative to the working directory, not the config file).
+  const RigConfig set = loadRigConfig(kRef, {"executive.telemetry.log_file=runs/latest/session.lcmlog"});
+  EXPECT_EQ(set.executive.telemetry.log_file, "runs/latest/session.lcmlog");
+  // Optional: a file without the key loads with no log.
+  const std::string key_line = "    log_file: \"\"";
+  const std::string text = readFile(kRef);
+  const auto at = text.find(key_line);
+  ASSERT_NE(at, std::string::npos) << "test setup: no log_file line in the reference config";
+  const std::string without = text.substr(0, at) + text.substr(text.find('\n', at) + 1);
+  const RigConfig none = loadRigConfig(writeVariant("nolog.yaml", without));
+  EXPECT_EQ(none.executive.telemetry.log_file, "");
+  EXPECT_EQ(none.executive.telemetry.stats_decimation, ref.executive.telemetry.stats_decimation);
+  // A value that is not a string is named.
+  const std::string list = replaceOnce(text, key_line, "    log_file: [a, b]");
+  const std::string err = errorOf(writeVariant("loglist.yaml", list));
+  EXPECT_NE(err.find("executive.telemetry.log_file: expected a string"), std::string::npos) << err;
+  EXPECT_NE(err.find(":" + std::to_string(lineOf(list, "log_file: [a, b]")) + ":"), std::string::npos) << err;
+}
+
 TEST(RigConfig, UnreadableOrInvalidFiles) {
   EXPECT_NE(errorOf("/nonexistent/rig.yaml").find("/nonexistent/rig.yaml: cannot open"), std::string::npos);
   const std::string path = writeVariant("broken.yaml", "loop: {rate_hz: [1000\n");

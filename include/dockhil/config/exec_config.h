@@ -44,6 +44,10 @@ struct TelemetryConfig {
   std::string channel_prefix = "DOCKHIL_";
   int decimation = 1;            ///< spacecraft / wrench / platform channels: every Nth tick
   int stats_decimation = 100;    ///< loop statistics and state: every Nth tick
+  /// Complete LCM log written by the publisher itself, every message of every channel
+  /// (telemetry::PublisherConfig::log_path). Optional key; "" = no log. A relative path is
+  /// relative to the daemon's working directory (not to the config file).
+  std::string log_file;
 };
 
 struct CommandConfig {

@@ -9,11 +9,20 @@
 /// the rings, applies the per-channel decimation, numbers the messages per channel (seq) and
 /// publishes the dockhil_lcm types (lcmtypes/*.lcm) on `<prefix><CHANNEL>`.
 ///
-/// Threading: submit() and submitEvent() from one producer thread each (normally both from the
-/// loop thread); start(), stop(), processPending() and the destructor from a control thread.
+/// With PublisherConfig::log_path set, the publisher thread also writes every message it
+/// publishes, on every channel, to its own LCM log file (lcm::LogFile): same channel name, same
+/// encoded bytes, the message's utime as the event timestamp. That log is complete by
+/// construction (no network between the publisher and the file), unlike a listener's
+/// (lcm-logger) on a lossy transport. The log is written only from the publisher thread (or
+/// processPending()), never from submit().
 ///
-/// Time: `utime_us` is the loop tick's CLOCK_MONOTONIC time in µs (the daemon's clock; the
-/// publisher never reads a clock), `tick` the loop tick index (≥ 0, increasing within a run).
+/// Threading: submit() and submitEvent() from one producer thread each (normally both from the
+/// loop thread); start(), stop(), processPending() and the destructor from a control thread;
+/// stats() from any thread.
+///
+/// Time: the records' `utime_us` is the wall clock (CLOCK_REALTIME, µs since the epoch) of the
+/// tick's wake-up and `t_s` the executive's time of the tick, both stamped by the loop
+/// (records.h); the publisher reads no clock for the data.
 
 #include <array>
 #include <atomic>
@@ -26,6 +35,7 @@
 #include <string_view>
 #include <thread>
 
+#include "dockhil/telemetry/records.h"
 #include "dockhil/telemetry/spsc_ring.h"
 
 namespace lcm {
@@ -33,117 +43,6 @@ class LCM;
 }
 
 namespace dockhil::telemetry {
-
-/// Fixed text sizes, including the terminating NUL (longer text is truncated).
-inline constexpr std::size_t kStateNameSize = 32;
-inline constexpr std::size_t kFaultCauseSize = 160;
-inline constexpr std::size_t kEventCodeSize = 32;
-inline constexpr std::size_t kEventTextSize = 192;
-/// Values carried by one event at most (more are cut).
-inline constexpr std::size_t kMaxEventValues = 8;
-
-/// Copies `src` into `dst`, truncated to N-1 characters and NUL-terminated. Real-time safe.
-template <std::size_t N>
-void copyText(std::array<char, N>& dst, std::string_view src) noexcept {
-  static_assert(N > 0);
-  const std::size_t n = src.size() < N - 1 ? src.size() : N - 1;
-  for (std::size_t i = 0; i < n; ++i) dst[i] = src[i];
-  dst[n] = '\0';
-}
-
-/// View of a NUL-terminated fixed text (up to N characters if no NUL).
-template <std::size_t N>
-[[nodiscard]] std::string_view textView(const std::array<char, N>& text) noexcept {
-  std::size_t n = 0;
-  while (n < N && text[n] != '\0') ++n;
-  return {text.data(), n};
-}
-
-/// Daemon state (→ state_t on <prefix>STATE).
-struct StateSample {
-  std::array<char, kStateNameSize> name{};          ///< e.g. "running"
-  std::array<char, kFaultCauseSize> fault_cause{};  ///< latched fault with values; empty if none
-  bool armed = false;
-  double run_time_s = 0.0;                          ///< since the loop's first tick
-};
-
-/// One rigid spacecraft (frames in lcmtypes/spacecraft_state_t.lcm).
-struct BodySample {
-  std::array<double, 3> position_m{};          ///< CoM in I
-  std::array<double, 3> velocity_mps{};        ///< CoM velocity in I
-  std::array<double, 4> attitude_wxyz{1, 0, 0, 0};  ///< body → I, unit quaternion w,x,y,z
-  std::array<double, 3> body_rate_radps{};     ///< angular velocity relative to I, in the body frame
-};
-
-/// Both spacecraft and P relative to A (→ spacecraft_state_t on <prefix>SPACECRAFT).
-struct SpacecraftSample {
-  double t_s = 0.0;                            ///< dynamics time of the state
-  BodySample active;                           ///< spacecraft 1 (B1)
-  BodySample passive;                          ///< spacecraft 2 (B2)
-  std::array<double, 3> rel_position_m{};      ///< origin of P in A
-  std::array<double, 4> rel_quat_wxyz{1, 0, 0, 0};  ///< P → A
-  std::array<double, 3> rel_linear_mps{};      ///< derivative of rel_position_m taken in A, in A
-  std::array<double, 3> rel_angular_radps{};   ///< angular velocity of P relative to A, in A
-};
-
-/// F/T reading and contact wrench (→ wrench_t on <prefix>WRENCH).
-struct WrenchSample {
-  std::array<double, 3> raw_force_N{};     ///< S frame, calibrated, bias not removed
-  std::array<double, 3> raw_torque_Nm{};   ///< about S's origin
-  std::array<double, 3> force_N{};         ///< A frame, about A's origin, bias removed
-  std::array<double, 3> torque_Nm{};
-  std::int64_t sensor_counter = 0;         ///< the sensor's sample counter
-  std::uint8_t status = 0;                 ///< the sensor's status byte
-  bool stale = false;                      ///< no new sample this tick (previous one held)
-  bool saturated = false;                  ///< an axis at its measuring range
-};
-
-/// Platform command and drive feedback (→ platform_t on <prefix>PLATFORM). Poses top_in_base.
-struct PlatformSample {
-  std::array<double, 3> cmd_position_m{};           ///< before compensation
-  std::array<double, 4> cmd_quat_wxyz{1, 0, 0, 0};
-  std::array<double, 3> comp_position_m{};          ///< after prediction + D(s): what is commanded
-  std::array<double, 4> comp_quat_wxyz{1, 0, 0, 0};
-  std::array<double, 6> leg_target_m{};             ///< leg lengths sent to the drives
-  std::array<double, 6> leg_actual_m{};             ///< leg lengths reported by the drives
-  std::array<std::uint16_t, 6> statusword{};        ///< CiA 402 0x6041 per drive
-};
-
-/// Timing of this tick (aggregated by the publisher into loop_stats_t on <prefix>LOOP).
-struct LoopSample {
-  double period_s = 1e-3;               ///< nominal period
-  double wakeup_latency_us = 0.0;       ///< wake-up time minus the absolute deadline
-  double compute_us = 0.0;              ///< wake-up to the end of this tick's work
-  std::int64_t overruns = 0;            ///< missed deadlines since the loop started
-  std::int64_t consecutive_overruns = 0;
-  std::int64_t ticks = 0;               ///< ticks executed since the loop started
-};
-
-/// Everything one tick publishes. Plain data (trivially copyable, 928 bytes on x86-64).
-struct TelemetrySample {
-  std::int64_t utime_us = 0;  ///< CLOCK_MONOTONIC of the tick, µs
-  std::int64_t tick = 0;      ///< loop tick index
-  StateSample state;
-  SpacecraftSample spacecraft;
-  WrenchSample wrench;
-  PlatformSample platform;
-  LoopSample loop;
-};
-
-/// Event severity (event_t.severity).
-enum class Severity : std::int8_t { kInfo = 0, kWarning = 1, kFault = 2 };
-
-/// One event (→ event_t on <prefix>EVENT). Plain data.
-struct TelemetryEvent {
-  std::int64_t utime_us = 0;                  ///< CLOCK_MONOTONIC, µs
-  std::int64_t tick = 0;
-  Severity severity = Severity::kInfo;
-  std::array<char, kEventCodeSize> code{};    ///< machine-readable, e.g. "force_limit"
-  std::array<char, kEventTextSize> text{};    ///< cause with its values
-  std::array<char, kStateNameSize> state{};   ///< daemon state name at the event
-  std::uint32_t n_values = 0;                 ///< valid entries of values (≤ kMaxEventValues)
-  std::array<double, kMaxEventValues> values{};
-};
 
 /// The channels. kCommand is received by the daemon, never published here; its name is
 /// provided so that both ends agree on it.
@@ -171,6 +70,14 @@ struct PublisherConfig {
   std::size_t sample_ring_capacity = 1024;  ///< power of two; ticks buffered before drops
   std::size_t event_ring_capacity = 256;    ///< power of two
   std::chrono::microseconds idle_sleep{1000};  ///< publisher thread's sleep when both rings are empty
+
+  /// Complete LCM log file written beside the publication ("" = none). Relative paths are
+  /// relative to the working directory. Created (truncated) by the constructor; closed by
+  /// stop() and reopened for appending by the next start() or processPending().
+  std::string log_path{};
+  /// The publisher thread flushes the log at least this often while it runs (and always in
+  /// stop() and at the end of processPending()): what a crash can lose.
+  std::chrono::milliseconds log_flush_every{100};
 };
 
 /// Counters since construction.
@@ -181,18 +88,28 @@ struct PublisherStats {
   std::uint64_t events_dropped = 0;
   std::array<std::uint64_t, kPublishedChannels> published{};  ///< messages per channel (by Channel)
   std::uint64_t publish_errors = 0;     ///< lcm publish() failures (the seq still advances)
+  /// Messages per channel (by Channel) confirmed in the log file: written and flushed without
+  /// error. Lags the writes by at most one flush while the thread runs; exact after stop() or
+  /// processPending(). Equals `published` when the log is complete.
+  std::array<std::uint64_t, kPublishedChannels> logged{};
+  /// Messages that may be missing from the log file: failed writes, and every message written
+  /// since the previous flush when a flush fails (stop() flushes before it closes). Failures are reported on stderr
+  /// with the path and the system's reason (once per run of failures, and the total when the
+  /// log is closed). 0 when the log is complete.
+  std::uint64_t log_errors = 0;
 };
 
 /// See the file comment.
 class Publisher {
  public:
   /// Opens its own LCM instance on config.lcm_url; throws std::runtime_error naming the URL if
-  /// LCM cannot be initialised, std::invalid_argument on a bad config. Allocates the rings.
+  /// LCM cannot be initialised or naming config.log_path if the log cannot be created,
+  /// std::invalid_argument on a bad config. Allocates the rings.
   explicit Publisher(PublisherConfig config);
   /// Publishes through `lcm` (not owned; must outlive the publisher); config.lcm_url is ignored.
-  /// With a "memq://" instance the test subscribes on the same object.
+  /// With a "memq://" instance the test subscribes on the same object. Throws as above.
   Publisher(PublisherConfig config, lcm::LCM& lcm);
-  ~Publisher();  ///< stop()s the thread (publishing what is pending)
+  ~Publisher();  ///< stop()s: publishes what is pending, closes the log
 
   Publisher(const Publisher&) = delete;
   Publisher& operator=(const Publisher&) = delete;
@@ -206,20 +123,29 @@ class Publisher {
   bool submitEvent(const TelemetryEvent& event) noexcept;
 
   /// Builds the TelemetryEvent in place (texts truncated to their sizes, at most
-  /// kMaxEventValues values) and submits it. Real-time safe.
+  /// kMaxEventValues values) and submits it. `utime_us` wall clock of the tick (µs since the
+  /// epoch), `t_s` the executive's time of the tick. Real-time safe.
+  bool submitEvent(std::int64_t utime_us, std::int64_t tick, double t_s, Severity severity, std::string_view code,
+                   std::string_view text, std::string_view state,
+                   std::span<const double> values = {}) noexcept;
+  /// As above without the executive time (event_t.t_s is NaN: unknown). For callers that do
+  /// not have it yet; prefer the form with t_s or submitEvent(const TelemetryEvent&).
   bool submitEvent(std::int64_t utime_us, std::int64_t tick, Severity severity, std::string_view code,
                    std::string_view text, std::string_view state,
                    std::span<const double> values = {}) noexcept;
 
-  /// Starts the publisher thread (normal priority). No-op if running.
+  /// Starts the publisher thread (normal priority); reopens the log (append) if stop() closed
+  /// it, std::runtime_error naming the path if that fails. No-op if running.
   void start();
-  /// Stops the thread after it has published everything already submitted. No-op if stopped.
+  /// Stops the thread after it has published (and logged) everything already submitted, then
+  /// flushes and closes the log file, counting any failure in log_errors. Without a running
+  /// thread only the log is closed.
   void stop();
   [[nodiscard]] bool running() const noexcept { return thread_.joinable(); }
 
-  /// Does the publisher thread's work once, on the calling thread: drains both rings and
-  /// publishes. Returns the number of samples and events consumed. For tests and single-thread
-  /// use; throws std::logic_error while the thread runs.
+  /// Does the publisher thread's work once, on the calling thread: drains both rings,
+  /// publishes, logs and flushes the log. Returns the number of samples and events consumed.
+  /// For tests and single-thread use; throws std::logic_error while the thread runs.
   std::size_t processPending();
 
   /// Snapshot of the counters. Any thread.
