@@ -21,6 +21,7 @@ telemetry::PublisherConfig publisherConfig(const config::RigConfig& cfg) {
   telemetry::PublisherConfig p;
   const auto& t = cfg.executive.telemetry;
   p.lcm_url = t.url;
+  p.log_path = t.log_file;
   p.channel_prefix = t.channel_prefix;
   p.state_every = t.stats_decimation;
   p.loop_every = t.stats_decimation;

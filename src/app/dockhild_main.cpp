@@ -49,6 +49,9 @@ const char* kUsage =
     "  --config FILE        Rig configuration (default: see below).\n"
     "  --set KEY=VALUE      Override a configuration key (repeatable).\n"
     "  --summary FILE       Write the run summary (JSON) here (default: executive.summary_file).\n"
+    "  --log FILE           Write the complete LCM log of every published message here, from the\n"
+    "                       publisher thread (default: executive.telemetry.log_file; needs a\n"
+    "                       telemetry URL, memq:// publishes nowhere but still logs).\n"
     "  --exit-on-fault      Leave the loop 0.2 s after a fault latched (tests, CI); default: hold\n"
     "                       in fault until a reset command or a signal.\n"
     "  --max-time S         Leave the loop after S seconds of executive time whatever the state.\n"
@@ -68,6 +71,7 @@ struct Options {
   std::string config;  ///< "" = the default lookup (app::resolveConfig)
   std::vector<std::string> overrides;
   std::string summary;
+  std::string log;
   bool exit_on_fault = false;
   double max_time_s = 0.0;
   double connect_timeout_s = 10.0;
@@ -83,6 +87,9 @@ Options parse(int argc, char** argv) {
       continue;
     } else if (a == "--summary") {
       o.summary = value("--summary");
+    } else if (a == "--log") {
+      o.log = value("--log");
+      if (o.log.empty()) throw UsageError("--log needs a file name");
     } else if (a == "--exit-on-fault") {
       o.exit_on_fault = true;
     } else if (a == "--max-time") {
@@ -149,6 +156,7 @@ class IoLatencyProbe final : public dockhil::exec::TickObserver {
 int run(const Options& o) {
   using namespace dockhil;
   app::LoadedRig loaded = app::loadRig(o.config, o.overrides);
+  if (!o.log.empty()) loaded.cfg.executive.telemetry.log_file = o.log;
   const config::RigConfig& cfg = loaded.cfg;
   if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (the daemon needs its buses)");
   if (!cfg.executive.present) throw config::ConfigError(cfg.file + ": no executive: section");

@@ -9,11 +9,20 @@
 /// the rings, applies the per-channel decimation, numbers the messages per channel (seq) and
 /// publishes the dockhil_lcm types (lcmtypes/*.lcm) on `<prefix><CHANNEL>`.
 ///
-/// Threading: submit() and submitEvent() from one producer thread each (normally both from the
-/// loop thread); start(), stop(), processPending() and the destructor from a control thread.
+/// With PublisherConfig::log_path set, the publisher thread also writes every message it
+/// publishes, on every channel, to its own LCM log file (lcm::LogFile): same channel name, same
+/// encoded bytes, the message's utime as the event timestamp. That log is complete by
+/// construction (no network between the publisher and the file), unlike a listener's
+/// (lcm-logger) on a lossy transport. The log is written only from the publisher thread (or
+/// processPending()), never from submit().
 ///
-/// Time: `utime_us` is the loop tick's CLOCK_MONOTONIC time in µs (the daemon's clock; the
-/// publisher never reads a clock), `tick` the loop tick index (≥ 0, increasing within a run).
+/// Threading: submit() and submitEvent() from one producer thread each (normally both from the
+/// loop thread); start(), stop(), processPending() and the destructor from a control thread;
+/// stats() from any thread.
+///
+/// Time: the records' `utime_us` is the wall clock (CLOCK_REALTIME, µs since the epoch) of the
+/// tick's wake-up and `t_s` the executive's time of the tick, both stamped by the loop
+/// (records.h); the publisher reads no clock for the data.
 
 #include <array>
 #include <atomic>
@@ -61,6 +70,14 @@ struct PublisherConfig {
   std::size_t sample_ring_capacity = 1024;  ///< power of two; ticks buffered before drops
   std::size_t event_ring_capacity = 256;    ///< power of two
   std::chrono::microseconds idle_sleep{1000};  ///< publisher thread's sleep when both rings are empty
+
+  /// Complete LCM log file written beside the publication ("" = none). Relative paths are
+  /// relative to the working directory. Created (truncated) by the constructor; closed by
+  /// stop() and reopened for appending by the next start() or processPending().
+  std::string log_path{};
+  /// The publisher thread flushes the log at least this often while it runs (and always in
+  /// stop() and at the end of processPending()): what a crash can lose.
+  std::chrono::milliseconds log_flush_every{100};
 };
 
 /// Counters since construction.
@@ -71,18 +88,28 @@ struct PublisherStats {
   std::uint64_t events_dropped = 0;
   std::array<std::uint64_t, kPublishedChannels> published{};  ///< messages per channel (by Channel)
   std::uint64_t publish_errors = 0;     ///< lcm publish() failures (the seq still advances)
+  /// Messages per channel (by Channel) confirmed in the log file: written and flushed without
+  /// error. Lags the writes by at most one flush while the thread runs; exact after stop() or
+  /// processPending(). Equals `published` when the log is complete.
+  std::array<std::uint64_t, kPublishedChannels> logged{};
+  /// Messages that may be missing from the log file: failed writes, and every message written
+  /// since the previous flush when a flush fails (stop() flushes before it closes). Failures are reported on stderr
+  /// with the path and the system's reason (once per run of failures, and the total when the
+  /// log is closed). 0 when the log is complete.
+  std::uint64_t log_errors = 0;
 };
 
 /// See the file comment.
 class Publisher {
  public:
   /// Opens its own LCM instance on config.lcm_url; throws std::runtime_error naming the URL if
-  /// LCM cannot be initialised, std::invalid_argument on a bad config. Allocates the rings.
+  /// LCM cannot be initialised or naming config.log_path if the log cannot be created,
+  /// std::invalid_argument on a bad config. Allocates the rings.
   explicit Publisher(PublisherConfig config);
   /// Publishes through `lcm` (not owned; must outlive the publisher); config.lcm_url is ignored.
-  /// With a "memq://" instance the test subscribes on the same object.
+  /// With a "memq://" instance the test subscribes on the same object. Throws as above.
   Publisher(PublisherConfig config, lcm::LCM& lcm);
-  ~Publisher();  ///< stop()s the thread (publishing what is pending)
+  ~Publisher();  ///< stop()s: publishes what is pending, closes the log
 
   Publisher(const Publisher&) = delete;
   Publisher& operator=(const Publisher&) = delete;
@@ -96,20 +123,29 @@ class Publisher {
   bool submitEvent(const TelemetryEvent& event) noexcept;
 
   /// Builds the TelemetryEvent in place (texts truncated to their sizes, at most
-  /// kMaxEventValues values) and submits it. Real-time safe.
+  /// kMaxEventValues values) and submits it. `utime_us` wall clock of the tick (µs since the
+  /// epoch), `t_s` the executive's time of the tick. Real-time safe.
+  bool submitEvent(std::int64_t utime_us, std::int64_t tick, double t_s, Severity severity, std::string_view code,
+                   std::string_view text, std::string_view state,
+                   std::span<const double> values = {}) noexcept;
+  /// As above without the executive time (event_t.t_s is NaN: unknown). For callers that do
+  /// not have it yet; prefer the form with t_s or submitEvent(const TelemetryEvent&).
   bool submitEvent(std::int64_t utime_us, std::int64_t tick, Severity severity, std::string_view code,
                    std::string_view text, std::string_view state,
                    std::span<const double> values = {}) noexcept;
 
-  /// Starts the publisher thread (normal priority). No-op if running.
+  /// Starts the publisher thread (normal priority); reopens the log (append) if stop() closed
+  /// it, std::runtime_error naming the path if that fails. No-op if running.
   void start();
-  /// Stops the thread after it has published everything already submitted. No-op if stopped.
+  /// Stops the thread after it has published (and logged) everything already submitted, then
+  /// flushes and closes the log file, counting any failure in log_errors. Without a running
+  /// thread only the log is closed.
   void stop();
   [[nodiscard]] bool running() const noexcept { return thread_.joinable(); }
 
-  /// Does the publisher thread's work once, on the calling thread: drains both rings and
-  /// publishes. Returns the number of samples and events consumed. For tests and single-thread
-  /// use; throws std::logic_error while the thread runs.
+  /// Does the publisher thread's work once, on the calling thread: drains both rings,
+  /// publishes, logs and flushes the log. Returns the number of samples and events consumed.
+  /// For tests and single-thread use; throws std::logic_error while the thread runs.
   std::size_t processPending();
 
   /// Snapshot of the counters. Any thread.
