@@ -37,12 +37,14 @@ telemetry::PublisherConfig publisherConfig(const config::RigConfig& cfg) {
 
 // ---------------------------------------------------------------------------------------------
 DaemonSink::DaemonSink(const config::RigConfig& cfg, const model::StewartGeometry& geometry)
-    : cfg_(cfg), geometry_(geometry), log_(1024) {
+    : cfg_(cfg),
+      geometry_(geometry),
+      log_(1024),
+      contact_(cfg.plant.contact.mode == model::ContactMode::kUnilateral, cfg.period_s,
+               cfg.validation.contact_threshold_N,
+               validation::naturalFrequency(cfg.plant.contact.stiffness_N_per_m, cfg.active.mass_kg,
+                                            cfg.passive.mass_kg)) {
   if (!cfg.executive.telemetry.url.empty()) publisher_ = std::make_unique<telemetry::Publisher>(publisherConfig(cfg));
-  const double run_s = cfg.executive.run_s > 0.0 ? cfg.executive.run_s : cfg.scenario.duration_s;
-  const auto n = static_cast<std::size_t>(std::ceil(run_s / cfg.period_s)) + 16;
-  force_N_.reserve(n);
-  velocity_mps_.reserve(n);
 }
 
 DaemonSink::~DaemonSink() { stop(); }
@@ -76,11 +78,13 @@ void DaemonSink::printLoop() {
 }
 
 void DaemonSink::onTick(const telemetry::TelemetrySample& r) noexcept {
-  if (telemetry::textView(r.state.name) == "running" && force_N_.size() < force_N_.capacity()) {
-    if (run_t0_ < 0.0) run_t0_ = r.t_s;
-    force_N_.push_back(-r.wrench.force_N[2]);
-    velocity_mps_.push_back(r.spacecraft.rel_linear_mps[2]);
+  // The contact metrics of the current (last) run, in constant memory whatever its length.
+  const bool running = telemetry::textView(r.state.name) == "running";
+  if (running) {
+    if (!was_running_) contact_.reset(r.t_s);
+    contact_.push(-r.wrench.force_N[2], r.spacecraft.rel_linear_mps[2]);
   }
+  was_running_ = running;
   if (publisher_) publisher_->submit(r);
 }
 
@@ -90,23 +94,15 @@ void DaemonSink::onEvent(const telemetry::TelemetryEvent& e) noexcept {
 }
 
 validation::Metrics DaemonSink::metrics() const {
-  validation::Signals sig;
-  sig.period_s = cfg_.period_s;
-  sig.t0_s = run_t0_;
-  sig.force_N = force_N_;
-  sig.velocity_mps = velocity_mps_;
-  const double wn = validation::naturalFrequency(cfg_.plant.contact.stiffness_N_per_m, cfg_.active.mass_kg,
-                                                 cfg_.passive.mass_kg);
-  if (force_N_.empty()) {
+  if (contact_.samples() == 0) {
     validation::Metrics m;
     m.ok = false;
     m.error = "no running phase";
-    m.wn_radps = wn;
+    m.wn_radps = validation::naturalFrequency(cfg_.plant.contact.stiffness_N_per_m, cfg_.active.mass_kg,
+                                              cfg_.passive.mass_kg);
     return m;
   }
-  return cfg_.plant.contact.mode == model::ContactMode::kUnilateral
-             ? validation::analyseUnilateral(sig, cfg_.validation.contact_threshold_N, wn)
-             : validation::analyseBilateral(sig, wn);
+  return contact_.result();
 }
 
 std::string DaemonSink::resultLine() const {

@@ -27,8 +27,8 @@ class command_t;
 
 namespace dockhil::app {
 
-/// exec::TelemetrySink for the daemon. onTick/onEvent are real-time safe (ring pushes and
-/// writes into preallocated vectors); the printer thread writes events to stdout.
+/// exec::TelemetrySink for the daemon. onTick/onEvent are real-time safe (ring pushes and the
+/// streaming contact analyser); the printer thread writes events to stdout.
 class DaemonSink final : public exec::TelemetrySink {
  public:
   DaemonSink(const config::RigConfig& cfg, const model::StewartGeometry& geometry);
@@ -56,8 +56,8 @@ class DaemonSink final : public exec::TelemetrySink {
   telemetry::SpscRing<telemetry::TelemetryEvent> log_;
   std::thread printer_;
   std::atomic<bool> stop_{false};
-  std::vector<double> force_N_, velocity_mps_;
-  double run_t0_ = -1.0;
+  validation::ContactAnalyser contact_;  ///< streaming: memory constant in the run's length
+  bool was_running_ = false;
 };
 
 /// Receives dockhil_lcm::command_t on executive.commands.channel, verifies the HMAC with the key

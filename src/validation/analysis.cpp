@@ -11,21 +11,32 @@ double naturalFrequency(double stiffness_N_per_m, double m1_kg, double m2_kg) {
 
 namespace {
 
-// Time at which the signal crosses `level` between samples k-1 and k (linear interpolation).
-double crossing(const Signals& s, std::size_t k, double level) {
-  const double a = s.force_N[k - 1] - level, b = s.force_N[k] - level;
-  const double frac = (a == b) ? 0.0 : a / (a - b);
-  return s.t0_s + (static_cast<double>(k - 1) + frac) * s.period_s;
-}
-
-// Peak of a sampled pulse refined by a parabola through the top three samples.
-double refinedPeak(const std::vector<double>& x, std::size_t k) {
-  if (k == 0 || k + 1 >= x.size()) return x[k];
-  const double a = x[k - 1], b = x[k], c = x[k + 1];
+// Peak b of a sampled pulse refined by a parabola through it and its neighbours a and c.
+double refinedPeak(double a, double b, double c) {
   const double den = a - 2.0 * b + c;
   if (den >= 0.0) return b;
   const double d = 0.5 * (a - c) / den;
   return b - 0.25 * (a - c) * d;
+}
+
+double refinedPeak(const std::vector<double>& x, std::size_t k) {
+  if (k == 0 || k + 1 >= x.size()) return x[k];
+  return refinedPeak(x[k - 1], x[k], x[k + 1]);
+}
+
+double crossingFraction(double a, double b) { return (a == b) ? 0.0 : a / (a - b); }
+
+double onsetTime(double t0, std::size_t k1, double T, double f1, double f2) {
+  return t0 + static_cast<double>(k1) * T - (f2 > f1 ? f1 * T / (f2 - f1) : 0.0);
+}
+double endTime(double t0, std::size_t k2, double T, double e1, double e2) {
+  return t0 + static_cast<double>(k2 - 1) * T + (e2 > e1 ? e1 * T / (e2 - e1) : 0.0);
+}
+
+// Time at which the signal crosses `level` between samples k-1 and k (linear interpolation).
+double crossing(const Signals& s, std::size_t k, double level) {
+  const double frac = crossingFraction(s.force_N[k - 1] - level, s.force_N[k] - level);
+  return s.t0_s + (static_cast<double>(k - 1) + frac) * s.period_s;
 }
 
 void finishErrors(Metrics& m) {
@@ -81,8 +92,8 @@ Metrics analyseUnilateral(const Signals& s, double threshold_N, double wn_radps,
   const double T = s.period_s;
   const double f1 = s.force_N[k1], f2 = s.force_N[k1 + 1];
   const double e1 = s.force_N[k2 - 1], e2 = s.force_N[k2 - 2];
-  const double t_on = s.t0_s + static_cast<double>(k1) * T - (f2 > f1 ? f1 * T / (f2 - f1) : 0.0);
-  const double t_off = s.t0_s + static_cast<double>(k2 - 1) * T + (e2 > e1 ? e1 * T / (e2 - e1) : 0.0);
+  const double t_on = onsetTime(s.t0_s, k1, T, f1, f2);
+  const double t_off = endTime(s.t0_s, k2, T, e1, e2);
   m.contact_start_s = t_on;
   m.contact_duration_s = t_off - t_on;
   m.wnc_radps = M_PI / m.contact_duration_s;
@@ -144,6 +155,193 @@ Metrics analyseBilateral(const Signals& s, double wn_radps, int skip_half_cycles
   m.rebound = std::pow(peaks.back() / peaks.front(), 1.0 / static_cast<double>(peaks.size() - 1));
   m.v_in_mps = s.velocity_mps.front();
   m.v_out_mps = s.velocity_mps.back();
+  finishErrors(m);
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+ContactAnalyser::ContactAnalyser(bool unilateral, double period_s, double threshold_N, double wn_radps,
+                                 int settle_samples, int skip_half_cycles)
+    : unilateral_(unilateral),
+      period_s_(period_s),
+      threshold_N_(threshold_N),
+      wn_radps_(wn_radps),
+      settle_(static_cast<std::size_t>(std::max(settle_samples, 1))),
+      skip_(static_cast<std::size_t>(std::max(skip_half_cycles, 0))) {}
+
+void ContactAnalyser::reset(double t0_s) {
+  const ContactAnalyser fresh(unilateral_, period_s_, threshold_N_, wn_radps_, static_cast<int>(settle_),
+                              static_cast<int>(skip_));
+  *this = fresh;
+  t0_s_ = t0_s;
+}
+
+void ContactAnalyser::push(double force_N, double velocity_mps) noexcept {
+  const std::size_t k = n_++;
+  force_[k % kRing] = force_N;
+  velocity_[k % kRing] = velocity_mps;
+  if (k == 0) v_first_ = velocity_mps;
+  v_last_ = velocity_mps;
+  if (unilateral_) {
+    pushUnilateral(k);
+  } else {
+    pushBilateral(k);
+  }
+}
+
+void ContactAnalyser::pushUnilateral(std::size_t k) {
+  // The debounced edges of analyseUnilateral: the first four samples in a row above the
+  // threshold start the contact at the first of them; from there, four in a row not above end it.
+  constexpr std::size_t kDebounce = 4;
+  const bool above = f(k) > threshold_N_;
+  if (!have_k1_) {
+    above_run_ = above ? above_run_ + 1 : 0;
+    if (above_run_ < kDebounce) return;
+    have_k1_ = true;
+    k1_ = k - (kDebounce - 1);
+    f1_ = f(k1_);
+    f2_ = f(k1_ + 1);
+    if (k1_ >= settle_) v_in_ = v(k1_ - settle_);
+    // The peak so far over k1 .. k (the first maximum, as std::max_element).
+    k_peak_ = k1_;
+    for (std::size_t j = k1_ + 1; j <= k; ++j)
+      if (f(j) > f(k_peak_)) k_peak_ = j;
+    peak_[0] = k_peak_ > 0 ? f(k_peak_ - 1) : 0.0;
+    peak_[1] = f(k_peak_);
+    peak_needs_next_ = k_peak_ == k;
+    if (!peak_needs_next_) peak_[2] = f(k_peak_ + 1);
+    below_run_ = 0;
+    return;
+  }
+  if (!have_k2_) {
+    if (peak_needs_next_ && k == k_peak_ + 1) {
+      peak_[2] = f(k);
+      peak_needs_next_ = false;
+    }
+    if (f(k) > peak_[1]) {  // the peak may be older than the ring: compare with its stored value
+      k_peak_ = k;
+      peak_[0] = f(k - 1);
+      peak_[1] = f(k);
+      peak_needs_next_ = true;
+    }
+    below_run_ = above ? 0 : below_run_ + 1;
+    if (below_run_ < kDebounce) return;
+    have_k2_ = true;
+    k2_ = k - (kDebounce - 1);
+    e1_ = f(k2_ - 1);
+    e2_ = f(k2_ - 2);
+    return;
+  }
+  if (peak_needs_next_ && k == k_peak_ + 1) {
+    peak_[2] = f(k);
+    peak_needs_next_ = false;
+  }
+  if (!have_v_out_ && k == k2_ + settle_) {
+    v_out_ = v(k);
+    have_v_out_ = true;
+  }
+}
+
+void ContactAnalyser::pushBilateral(std::size_t k) {
+  const double ak = std::abs(f(k));
+  if (k >= 1) {
+    const double a = f(k - 1), b = f(k);
+    if ((a < 0.0 && b >= 0.0) || (a > 0.0 && b <= 0.0)) {
+      // The half cycle that began at the previous crossing ends here: its refined peak.
+      if (zc_count_ >= 1) {
+        const double next = half_needs_next_ ? ak : half_next_;
+        const double peak = refinedPeak(half_prev_, half_peak_, next);
+        if (zc_count_ - 1 >= skip_) {
+          if (peaks_ == 0) first_peak_ = peak;
+          last_peak_ = peak;
+          max_peak_ = peaks_ == 0 ? peak : std::max(max_peak_, peak);
+          ++peaks_;
+        }
+      }
+      const double t = t0_s_ + (static_cast<double>(k - 1) + crossingFraction(a, b)) * period_s_;
+      if (zc_count_ == skip_) zc_skip_t_ = t;
+      zc_last_t_ = t;
+      ++zc_count_;
+      half_k_ = k;
+      half_peak_ = 0.0;
+      half_prev_ = std::abs(a);
+      half_needs_next_ = true;
+    }
+  }
+  if (zc_count_ == 0) return;  // before the first crossing: no half cycle yet
+  if (half_needs_next_ && k == half_k_ + 1) {
+    half_next_ = ak;
+    half_needs_next_ = false;
+  }
+  if (ak > half_peak_) {
+    half_peak_ = ak;
+    half_k_ = k;
+    half_prev_ = std::abs(f(k - 1));
+    half_needs_next_ = true;
+  }
+}
+
+Metrics ContactAnalyser::result() const {
+  Metrics m;
+  m.wn_radps = wn_radps_;
+  const double T = period_s_;
+  if (unilateral_) {
+    if (!have_k1_) {
+      // A pulse still rising at the end of the run (fewer than four samples), or none.
+      if (above_run_ == 0) {
+        m.error = "no contact: the compression force never exceeded the threshold";
+        return m;
+      }
+      m.error = n_ - above_run_ < settle_ + 1 ? "contact began before the approach velocity could be measured"
+                                              : "the contact did not end (or ended too close to the end of the run)";
+      return m;
+    }
+    if (k1_ < settle_ + 1) {
+      m.error = "contact began before the approach velocity could be measured";
+      return m;
+    }
+    if (!have_k2_ || !have_v_out_) {
+      m.error = "the contact did not end (or ended too close to the end of the run)";
+      return m;
+    }
+    const bool has_next = k_peak_ + 1 < n_;
+    m.peak_force_N = k_peak_ == 0 || !has_next ? peak_[1] : refinedPeak(peak_[0], peak_[1], peak_[2]);
+    if (k2_ - k1_ < 4) {
+      m.error = "the contact pulse is shorter than four samples";
+      return m;
+    }
+    const double t_on = onsetTime(t0_s_, k1_, T, f1_, f2_);
+    const double t_off = endTime(t0_s_, k2_, T, e1_, e2_);
+    m.contact_start_s = t_on;
+    m.contact_duration_s = t_off - t_on;
+    m.wnc_radps = M_PI / m.contact_duration_s;
+    m.v_in_mps = v_in_;
+    m.v_out_mps = v_out_;
+    if (!(m.v_in_mps < 0.0)) {
+      m.error = "the mechanisms were not approaching before the contact (v_in >= 0)";
+      return m;
+    }
+    m.rebound = -m.v_out_mps / m.v_in_mps;
+    finishErrors(m);
+    return m;
+  }
+  if (n_ < 8) {
+    m.error = "signal too short";
+    return m;
+  }
+  if (zc_count_ < skip_ + 3) {
+    m.error = "fewer than two full oscillation cycles in the run";
+    return m;
+  }
+  const double half_period = (zc_last_t_ - zc_skip_t_) / static_cast<double>(zc_count_ - 1 - skip_);
+  m.cycles = static_cast<int>(zc_count_ - 1 - skip_);
+  m.contact_start_s = zc_skip_t_;
+  m.contact_duration_s = 2.0 * half_period;
+  m.wnc_radps = M_PI / half_period;
+  m.peak_force_N = max_peak_;
+  m.rebound = std::pow(last_peak_ / first_peak_, 1.0 / static_cast<double>(peaks_ - 1));
+  m.v_in_mps = v_first_;
+  m.v_out_mps = v_last_;
   finishErrors(m);
   return m;
 }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "dockhil/validation/analysis.h"
 
@@ -87,6 +88,86 @@ TEST(Analysis, BilateralRecoversFrequencyAndGrowthPerHalfCycle) {
   EXPECT_NEAR(m.wnc_radps / w, 1.0, 1e-3);
   EXPECT_NEAR(m.rebound, g, 2e-3);
   EXPECT_GT(m.cycles, 10);
+}
+
+// ---- the streaming analyser equals the batch analysis --------------------------------------
+
+Metrics streamed(const Signals& s, bool unilateral, double threshold, double wn) {
+  ContactAnalyser a(unilateral, s.period_s, threshold, wn);
+  a.reset(s.t0_s);
+  for (std::size_t k = 0; k < s.force_N.size(); ++k) a.push(s.force_N[k], s.velocity_mps[k]);
+  EXPECT_EQ(a.samples(), s.force_N.size());
+  return a.result();
+}
+
+void expectSame(const Metrics& batch, const Metrics& stream, const char* what) {
+  EXPECT_EQ(batch.ok, stream.ok) << what << ": " << batch.error << " / " << stream.error;
+  EXPECT_EQ(batch.error, stream.error) << what;
+  // The same arithmetic on the same samples: equal, not merely close.
+  EXPECT_EQ(batch.wnc_radps, stream.wnc_radps) << what;
+  EXPECT_EQ(batch.rebound, stream.rebound) << what;
+  EXPECT_EQ(batch.peak_force_N, stream.peak_force_N) << what;
+  EXPECT_EQ(batch.contact_start_s, stream.contact_start_s) << what;
+  EXPECT_EQ(batch.contact_duration_s, stream.contact_duration_s) << what;
+  EXPECT_EQ(batch.v_in_mps, stream.v_in_mps) << what;
+  EXPECT_EQ(batch.v_out_mps, stream.v_out_mps) << what;
+  EXPECT_EQ(batch.cycles, stream.cycles) << what;
+}
+
+TEST(ContactAnalyser, EqualsTheBatchAnalysisOnUnilateralPulsesAndTheirFailures) {
+  const double w = 25.8;
+  struct Case {
+    const char* what;
+    Signals s;
+  };
+  std::vector<Case> cases;
+  cases.push_back({"reference pulse", halfSine(w, -0.01, 1.0, 0.3, 38.7)});
+  cases.push_back({"rebound 0.8, t0 offset", halfSine(w, -0.01, 0.8, 0.25, 20.0)});
+  cases.back().s.t0_s = 1.234;
+  cases.push_back({"long pulse (> the ring)", halfSine(2.0, -0.01, 1.0, 0.1, 5.0, 1e-3, 3.0)});
+  cases.push_back({"no contact", halfSine(w, -0.01, 1.0, 5.0, 38.7)});
+  cases.push_back({"contact at the start", halfSine(w, -0.01, 1.0, 0.0, 38.7)});
+  cases.push_back({"contact not ended", halfSine(w, -0.01, 1.0, 0.95, 38.7)});
+  cases.push_back({"a pulse still rising in the last samples", halfSine(w, -0.01, 1.0, 0.998, 38.7)});
+  cases.push_back({"receding", halfSine(w, 0.01, 1.0, 0.3, 38.7)});
+  // Two humps more than the analyser's history apart, the first higher: the peak is the first.
+  Signals humps = halfSine(w, -0.01, 1.0, 0.3, 1.0);
+  for (std::size_t k = 300; k < 520; ++k) {
+    const double x = static_cast<double>(k - 300);
+    humps.force_N[k] = 40.0 * std::exp(-0.5 * (x - 10.0) * (x - 10.0) / 9.0) + 5.0 +
+                       20.0 * std::exp(-0.5 * (x - 150.0) * (x - 150.0) / 100.0);
+  }
+  cases.push_back({"two humps far apart", humps});
+  Signals noisy = halfSine(w, -0.01, 1.0, 0.3, 38.7);
+  unsigned seed = 7;
+  for (double& f : noisy.force_N) {  // deterministic noise around the threshold
+    seed = seed * 1103515245u + 12345u;
+    f += 0.6 * (static_cast<double>(seed % 1000) / 1000.0 - 0.5);
+  }
+  cases.push_back({"noise crossing the threshold", noisy});
+  for (const auto& c : cases) expectSame(analyseUnilateral(c.s, 0.5, w), streamed(c.s, true, 0.5, w), c.what);
+}
+
+TEST(ContactAnalyser, EqualsTheBatchAnalysisOnBilateralOscillations) {
+  for (const double zeta : {0.0, 0.02, -0.01}) {
+    Signals s;
+    s.period_s = 1e-3;
+    s.t0_s = 0.5;
+    const double w = 25.8;
+    for (int k = 0; k < 2500; ++k) {
+      const double t = k * s.period_s;
+      s.force_N.push_back(30.0 * std::exp(-zeta * w * t) * std::sin(w * t + 0.3));
+      s.velocity_mps.push_back(-0.01 * std::cos(w * t));
+    }
+    expectSame(analyseBilateral(s, w), streamed(s, false, 0.5, w), "damped/growing oscillation");
+  }
+  Signals short_s;
+  short_s.period_s = 1e-3;
+  for (int k = 0; k < 100; ++k) {
+    short_s.force_N.push_back(std::sin(0.05 * k));
+    short_s.velocity_mps.push_back(0.0);
+  }
+  expectSame(analyseBilateral(short_s, 1.0), streamed(short_s, false, 0.5, 1.0), "fewer than two cycles");
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 ///   successive half-cycle peak magnitudes (growth > 1, decay < 1 per half cycle, i.e. per bounce).
 /// e_f = |wn - wnc| / wn, e_r = |1 - R|.
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -48,5 +49,52 @@ struct Metrics {
 [[nodiscard]] Metrics analyseUnilateral(const Signals& s, double threshold_N, double wn_radps,
                                         int settle_samples = 10);
 [[nodiscard]] Metrics analyseBilateral(const Signals& s, double wn_radps, int skip_half_cycles = 1);
+
+/// The same metrics computed while the samples arrive, in constant memory: the daemon's run
+/// summary of an arbitrarily long session. result() equals analyseUnilateral / analyseBilateral
+/// on the same samples (same arithmetic; the unit test compares them). push() is real-time safe:
+/// O(1), no allocation.
+class ContactAnalyser {
+ public:
+  ContactAnalyser(bool unilateral, double period_s, double threshold_N, double wn_radps, int settle_samples = 10,
+                  int skip_half_cycles = 1);
+  /// Forgets every sample; the next one is sample 0 at t0_s.
+  void reset(double t0_s);
+  /// Appends sample n: compression force (N) and relative velocity along the docking axis (m/s).
+  void push(double force_N, double velocity_mps) noexcept;
+  [[nodiscard]] Metrics result() const;
+  [[nodiscard]] std::size_t samples() const { return n_; }
+
+ private:
+  static constexpr std::size_t kRing = 64;  ///< > settle + debounce samples of history
+  [[nodiscard]] double f(std::size_t k) const { return force_[k % kRing]; }
+  [[nodiscard]] double v(std::size_t k) const { return velocity_[k % kRing]; }
+  void pushUnilateral(std::size_t k);
+  void pushBilateral(std::size_t k);
+
+  bool unilateral_;
+  double period_s_, threshold_N_, wn_radps_;
+  std::size_t settle_, skip_;
+  double t0_s_ = 0.0;
+  std::size_t n_ = 0;
+  double force_[kRing] = {}, velocity_[kRing] = {};
+  // Unilateral: the first contact's edges (k1 onset, k2 end), the peak and the velocities.
+  bool have_k1_ = false, have_k2_ = false, have_v_out_ = false;
+  std::size_t k1_ = 0, k2_ = 0, above_run_ = 0, below_run_ = 0;
+  double f1_ = 0.0, f2_ = 0.0, e1_ = 0.0, e2_ = 0.0, v_in_ = 0.0, v_out_ = 0.0;
+  std::size_t k_peak_ = 0;
+  double peak_[3] = {};  ///< samples k_peak - 1, k_peak, k_peak + 1
+  bool peak_needs_next_ = false;
+  // Bilateral: zero crossings and the closed half cycles' peaks.
+  std::size_t zc_count_ = 0;
+  double zc_skip_t_ = 0.0, zc_last_t_ = 0.0;
+  std::size_t half_k_ = 0;
+  double half_peak_ = 0.0, half_prev_ = 0.0;
+  bool half_needs_next_ = false;
+  double half_next_ = 0.0;
+  std::size_t peaks_ = 0;
+  double first_peak_ = 0.0, last_peak_ = 0.0, max_peak_ = 0.0;
+  double v_first_ = 0.0, v_last_ = 0.0;
+};
 
 }  // namespace dockhil::validation
