@@ -61,3 +61,8 @@ add_test(NAME log_check
                  ${PROJECT_SOURCE_DIR}/tools/log_check.py ${PROJECT_BINARY_DIR}/lcmtypes/python
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(log_check PROPERTIES LABELS "integration")
+
+# The soak: an hour of simulated time against the in-memory virtual rig (DOCKHIL_SOAK_S to change
+# it): flat memory, no fault, no lost sample or message.
+dockhil_add_test(NAME test_soak SOURCES test_soak.cpp
+                 LIBS dockhil::exec dockhil::hil dockhil::vrig dockhil::telemetry dockhil::validation LABELS integration)
