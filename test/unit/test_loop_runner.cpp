@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <limits>
+#include <string>
 #include <vector>
 
 #include "dockhil/exec/executive.h"
@@ -204,6 +206,56 @@ TEST(LoopRunner, RunEndsInDoneAndShutsTheDrivesDownInTheOrderlyEnd) {
   EXPECT_EQ(records.ticks.size() - done_at - 1, 7u);
   EXPECT_EQ(plant.read(ex.time()).drives, rig::DrivePhase::kOff);
   EXPECT_EQ(clock.sleeps, 0) << "the plant paces the loop";
+}
+
+/// The plant rig with a NaN in the F/T sample from a given tick of the run on.
+class NanSensorRig final : public rig::RigInterface {
+ public:
+  NanSensorRig(sim::PlantRig& inner, double nan_from_s) : inner_(inner), nan_from_s_(nan_from_s) {}
+  void configure() override { inner_.configure(); }
+  void activate(double t_s) override { inner_.activate(t_s); }
+  void startSensor(double t_s) override { inner_.startSensor(t_s); }
+  void quickStop() override { inner_.quickStop(); }
+  void reset(double t_s) override { inner_.reset(t_s); }
+  void shutdown() override { inner_.shutdown(); }
+  const rig::RigInput& read(double t_s) override {
+    in_ = inner_.read(t_s);
+    if (t_s >= nan_from_s_) in_.sensor.wrench_in_S.force_N.y() = std::numeric_limits<double>::quiet_NaN();
+    return in_;
+  }
+  void write(double t_s, const model::LegVector* targets_m) override { inner_.write(t_s, targets_m); }
+  [[nodiscard]] bool pacesLoop() const override { return true; }
+  bool endCycle() override { return inner_.endCycle(); }
+  [[nodiscard]] const char* why() const override { return ""; }
+
+ private:
+  sim::PlantRig& inner_;
+  double nan_from_s_;
+  rig::RigInput in_;
+};
+
+TEST(Executive, ANonFiniteSampleIsReportedAsSuchBeforeTheDynamicsSeesIt) {
+  dockhil::testing::MemoryRig m;
+  sim::PlantRig plant(validation::plantRigParams(m.cfg), *m.kin, config::scenarioStartPose(m.cfg, *m.kin));
+  NanSensorRig rig(plant, 0.5);  // skip homing + 0.2 s tare: the run is going at 0.5 s
+  Records records;
+  ExecutiveOptions eo;
+  eo.skip_homing_at_start = true;
+  Executive ex(m.cfg, *m.kin, rig, &records, eo);
+  FakeClock clock;
+  RunnerOptions ro;
+  ro.exit_on_fault = true;
+  LoopRunner runner(ex, rig, clock, ro);
+  EXPECT_EQ(runner.run(), RunEnd::kFault);
+  ASSERT_EQ(ex.state(), State::kFault);
+  EXPECT_EQ(ex.fault().cause, FaultCause::kNonFinite) << ex.fault().text;
+  EXPECT_NE(std::string(ex.fault().text).find("F/T sample not finite"), std::string::npos) << ex.fault().text;
+  EXPECT_NEAR(ex.fault().t_s, 0.5, 1e-9) << "the first tick with the NaN";
+  EXPECT_GT(ex.summary().run_started_s, 0.0);
+  // The dynamics never integrated it: the bodies' state is finite and the solver did not fail.
+  EXPECT_TRUE(ex.model().dynamics().active().position_m.allFinite());
+  EXPECT_TRUE(ex.model().dynamics().passive().velocity_mps.allFinite());
+  EXPECT_STREQ(ex.model().dynamics().stepError(), "");
 }
 
 }  // namespace
