@@ -3,8 +3,8 @@
 // SCHED_FIFO priority wakes on absolute CLOCK_MONOTONIC deadlines and runs the executive's own
 // tick (exec::Executive::tick: the CAN rig's read of every bus, commands, safety, the docking
 // model while running, the CAN rig's write of RPDOs and SYNC) against the in-memory virtual rig
-// (MemoryCanBus; the rig's side runs in the runner's endCycle(), outside the timed compute) on
-// the reference scenario with a bilateral spring, so the contact lasts the whole benchmark.
+// (MemoryCanBus; the rig's side runs in the runner's endCycle(), outside the timed compute): the
+// reference session again and again, figures from the ticks' own records.
 //   bench_loop [--period-us N] [--ticks N] [--priority P] [--cpu C] [--config FILE]
 // Prints wake-up latency and compute time p50/p99/max in µs and the overruns.
 #include <cstdio>
@@ -37,14 +37,17 @@ class PumpWaiter final : public hil::FrameWaiter {
   vrig::VirtualRig& rig_;
 };
 
-/// The compute time of the ticks spent in running (the model tick's share of the loop).
-class RunningCompute final : public exec::TelemetrySink {
+/// The per-tick wake-up latency and compute time from the executive's records (across sessions),
+/// and the compute time of the ticks spent in running (the model tick's share of the loop).
+class TickFigures final : public exec::TelemetrySink {
  public:
   void onTick(const telemetry::TelemetrySample& r) noexcept override {
-    if (telemetry::textView(r.state.name) == "running") compute.record(r.loop.compute_us);
+    latency.record(r.loop.wakeup_latency_us);
+    compute.record(r.loop.compute_us);
+    if (telemetry::textView(r.state.name) == "running") running_compute.record(r.loop.compute_us);
   }
   void onEvent(const telemetry::TelemetryEvent& /*e*/) noexcept override {}
-  exec::DurationHistogram compute;
+  exec::DurationHistogram latency, compute, running_compute;
 };
 
 }  // namespace
@@ -65,10 +68,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  // A bilateral spring keeps the contact (and CVODE's restarts) going for the whole benchmark.
-  config::RigConfig cfg = config::loadRigConfig(
-      config, {"contact.mode=bilateral", "executive.run_s=1e6", "executive.exit_when_done=false",
-               "executive.telemetry.url=\"\""});
+  // The reference session (boot, homing, tare, the bounce, the return home), again and again.
+  config::RigConfig cfg = config::loadRigConfig(config, {"executive.telemetry.url=\"\""});
   const model::StewartGeometry g = config::loadPlatform(cfg);
   config::resolveMounting(cfg, g);
   const model::StewartKinematics kin(g);
@@ -95,33 +96,49 @@ int main(int argc, char** argv) {
   vrig::VirtualRig vr(cfg, kin, rig_ports, config::scenarioStartPose(cfg, kin));
   vr.powerOn();
   PumpWaiter waiter(vr);
-  hil::CanRig rig(cfg.can, exec_ports, waiter);
-  rig.configure();
-  RunningCompute sink;
-  exec::Executive ex(cfg, kin, rig, &sink);
+  TickFigures sink;
   exec::SystemClock clock;
   exec::RunnerOptions ro;
   ro.force_deadlines = true;  // sleep to absolute deadlines as on the rig; the virtual rig answers in endCycle()
-  exec::LoopRunner runner(ex, rig, clock, ro);
-  for (long k = 0; k < ticks; ++k) {
-    if (!runner.cycle()) {
-      std::fprintf(stderr, "bench_loop: the virtual rig stopped answering: %s\n", rig.why());
-      return 1;
+  long done = 0, sessions = 0;
+  std::uint64_t overruns = 0, skipped = 0;
+  while (done < ticks) {
+    hil::CanRig rig(cfg.can, exec_ports, waiter);
+    rig.configure();
+    exec::Executive ex(cfg, kin, rig, &sink);
+    exec::LoopRunner runner(ex, rig, clock, ro);
+    ++sessions;
+    while (done < ticks && !ex.finished()) {
+      if (!runner.cycle()) {
+        std::fprintf(stderr, "bench_loop: the virtual rig stopped answering: %s\n", rig.why());
+        return 1;
+      }
+      ++done;
+      if (ex.state() == exec::State::kFault) {
+        std::fprintf(stderr, "bench_loop: fault after %ld ticks: %s\n", done, ex.fault().text);
+        return 1;
+      }
     }
-    if (ex.state() == exec::State::kFault) {
-      std::fprintf(stderr, "bench_loop: fault after %ld ticks: %s\n", k + 1, ex.fault().text);
-      return 1;
-    }
+    overruns += runner.figures().overruns;
+    skipped += runner.figures().skipped_periods;
   }
-  const exec::LoopFigures f = runner.figures();
-  std::printf("bench_loop: period %ld us, %ld ticks, %s\n", period_us, ticks, rt.summary().c_str());
+  exec::LoopFigures f;
+  f.latency_p50_us = sink.latency.percentile(0.5);
+  f.latency_p99_us = sink.latency.percentile(0.99);
+  f.latency_max_us = sink.latency.max();
+  f.compute_p50_us = sink.compute.percentile(0.5);
+  f.compute_p99_us = sink.compute.percentile(0.99);
+  f.compute_max_us = sink.compute.max();
+  f.overruns = overruns;
+  f.skipped_periods = skipped;
+  std::printf("bench_loop: period %ld us, %ld ticks in %ld sessions, %s\n", period_us, ticks, sessions,
+              rt.summary().c_str());
   std::printf("latency_us p50 %.1f p99 %.1f max %.1f\n", f.latency_p50_us, f.latency_p99_us, f.latency_max_us);
   std::printf("compute_us p50 %.1f p99 %.1f max %.1f\n", f.compute_p50_us, f.compute_p99_us, f.compute_max_us);
   std::printf("overruns %llu skipped %llu\n", static_cast<unsigned long long>(f.overruns),
               static_cast<unsigned long long>(f.skipped_periods));
-  const exec::DurationHistogram& run = sink.compute;
-  std::printf("running_compute_us p50 %.1f p99 %.1f max %.1f (%llu ticks in running, state at the end: %s)\n",
-              run.percentile(0.5), run.percentile(0.99), run.max(), static_cast<unsigned long long>(run.count()),
-              exec::toString(ex.state()));
+  const exec::DurationHistogram& run = sink.running_compute;
+  std::printf("running_compute_us p50 %.1f p99 %.1f max %.1f (%llu ticks in running)\n", run.percentile(0.5),
+              run.percentile(0.99), run.max(), static_cast<unsigned long long>(run.count()));
   return 0;
 }
