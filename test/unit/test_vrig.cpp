@@ -15,6 +15,7 @@
 #include "dockhil/validation/validation_run.h"
 #include "dockhil/vrig/virtual_rig.h"
 #include "support/memory_rig.h"
+#include "support/rig_stepper.h"
 
 namespace dockhil {
 namespace {
@@ -22,7 +23,6 @@ namespace {
 /// The memory rig with the executive's CanRig on the executive's side.
 struct Bench : testing::MemoryRig {
   std::unique_ptr<hil::CanRig> link;
-  double t = 0.0;
   explicit Bench(const std::vector<std::string>& overrides = {}, const std::vector<vrig::Fault>& faults = {})
       : MemoryRig(overrides, faults), link(std::make_unique<hil::CanRig>(cfg.can, exec_ports, waiter, options)) {}
   validation::RunResult run(bool series = false) {
@@ -30,28 +30,14 @@ struct Bench : testing::MemoryRig {
     return validation::runValidation(cfg, *kin, *link, series);
   }
   validation::RunResult inProcess() const { return validation::runValidation(cfg, *kin, false); }
-  /// One period through the rig interface, as the loop runs it; false on a rig fault.
-  bool step(const model::LegVector* targets) {
-    t += cfg.period_s;
-    const rig::RigInput& in = link->read(t);
-    if (in.fault.active()) return false;
-    link->write(t, targets);
-    return link->endCycle();
+  bool step(const model::LegVector* targets) { return stepper().step(targets); }
+  bool boot() { return stepper().boot(); }
+  [[nodiscard]] const char* why() { return stepper().why(); }
+  testing::RigStepper& stepper() {
+    if (!stepper_) stepper_ = std::make_unique<testing::RigStepper>(testing::RigStepper{*link, cfg.period_s});
+    return *stepper_;
   }
-  /// Handshake, boot to Operation Enabled (holding the legs where they are), stream start.
-  bool boot() {
-    link->configure();
-    link->activate(t);
-    for (int k = 0; k < 5000; ++k) {
-      if (!step(nullptr)) return false;
-      if (link->read(t).drives == rig::DrivePhase::kOperational) {
-        link->startSensor(t);
-        return true;
-      }
-    }
-    return false;
-  }
-  [[nodiscard]] const char* why() { return link->read(t).fault.text; }
+  std::unique_ptr<testing::RigStepper> stepper_;
 };
 
 double relDiff(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-300); }

@@ -4,6 +4,7 @@
 add_executable(test_vcan test_vcan.cpp)
 target_link_libraries(test_vcan PRIVATE dockhil_vrig dockhil_hil dockhil_validation GTest::gtest dockhil_options)
 target_compile_definitions(test_vcan PRIVATE DOCKHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_include_directories(test_vcan PRIVATE ${PROJECT_SOURCE_DIR}/test)
 add_test(NAME test_vcan COMMAND test_vcan WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_vcan PROPERTIES LABELS "vcan" SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
 

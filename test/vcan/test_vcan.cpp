@@ -17,6 +17,7 @@
 #include "dockhil/io/canopen.h"
 #include "dockhil/validation/validation_run.h"
 #include "dockhil/vrig/virtual_rig.h"
+#include "support/rig_stepper.h"
 
 namespace dockhil {
 namespace {
@@ -67,33 +68,18 @@ struct VcanBench {
     pump.rig = rig.get();
     link = std::make_unique<hil::CanRig>(cfg.can, exec_ports, pump);
   }
-  double t = 0.0;
   validation::RunResult run() {
     link->configure();
     return validation::runValidation(cfg, *kin, *link, false);
   }
-  /// One period through the rig interface, as the loop runs it; false on a rig fault.
-  bool step(const model::LegVector* targets) {
-    t += cfg.period_s;
-    const rig::RigInput& in = link->read(t);
-    if (in.fault.active()) return false;
-    link->write(t, targets);
-    return link->endCycle();
+  bool step(const model::LegVector* targets) { return stepper().step(targets); }
+  bool boot() { return stepper().boot(); }
+  [[nodiscard]] const char* why() { return stepper().why(); }
+  testing::RigStepper& stepper() {
+    if (!stepper_) stepper_ = std::make_unique<testing::RigStepper>(testing::RigStepper{*link, cfg.period_s});
+    return *stepper_;
   }
-  /// Handshake, boot to Operation Enabled (holding the legs where they are), stream start.
-  bool boot() {
-    link->configure();
-    link->activate(t);
-    for (int k = 0; k < 5000; ++k) {
-      if (!step(nullptr)) return false;
-      if (link->read(t).drives == rig::DrivePhase::kOperational) {
-        link->startSensor(t);
-        return true;
-      }
-    }
-    return false;
-  }
-  [[nodiscard]] const char* why() { return link->read(t).fault.text; }
+  std::unique_ptr<testing::RigStepper> stepper_;
 };
 
 double relDiff(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-300); }
