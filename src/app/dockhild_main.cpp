@@ -36,6 +36,7 @@ constexpr int kExitDone = 0;
 constexpr int kExitRuntime = dockhil::app::kExitRuntime;
 constexpr int kExitFault = 4;
 constexpr int kExitLinkLost = 5;
+constexpr int kExitException = 6;
 
 const char* kUsage =
     "Usage: dockhild [options]\n"
@@ -65,7 +66,8 @@ const char* kUsage =
     "\n"
     "Exit status: 0 done (or safely stopped), 2 bad usage or configuration, 3 runtime error (CAN\n"
     "interface, real-time set-up with executive.realtime.enforce), 4 ended in a fault (the\n"
-    "summary and stderr name the cause), 5 the lockstep virtual rig stopped answering.\n";
+    "summary and stderr name the cause), 5 the lockstep virtual rig stopped answering, 6 an\n"
+    "exception escaped the loop (a programming error: the drives were quick-stopped first).\n";
 
 struct Options {
   std::string config;  ///< "" = the default lookup (app::resolveConfig)
@@ -223,6 +225,10 @@ int run(const Options& o) {
   exec::LoopRunner runner(ex, rig, clock, ro);
   const exec::RunEnd end = runner.run(&g_signals);
   int exit_code = kExitDone;
+  if (end == exec::RunEnd::kException) {
+    std::fprintf(stderr, "dockhild: exception in the loop, drives quick-stopped: %s\n", runner.exceptionText());
+    exit_code = kExitException;
+  }
   if (end == exec::RunEnd::kClockLost) {
     std::fprintf(stderr, "dockhild: %s\n", rig.why());
     exit_code = kExitLinkLost;

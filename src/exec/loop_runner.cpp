@@ -1,6 +1,8 @@
 #include "dockhil/exec/loop_runner.h"
 
 #include <cerrno>
+#include <cstdio>
+#include <exception>
 #include <cmath>
 #include <ctime>
 
@@ -36,6 +38,7 @@ const char* toString(RunEnd end) {
     case RunEnd::kFault: return "fault";
     case RunEnd::kMaxTime: return "max_time";
     case RunEnd::kClockLost: return "clock_lost";
+    case RunEnd::kException: return "exception";
   }
   return "unknown";
 }
@@ -94,6 +97,22 @@ bool LoopRunner::cycle() {
 }
 
 RunEnd LoopRunner::run(const std::atomic<int>* signals) {
+  try {
+    return runLoop(signals);
+  } catch (const std::exception& e) {
+    std::snprintf(exception_text_, sizeof exception_text_, "%s", e.what());
+  } catch (...) {
+    std::snprintf(exception_text_, sizeof exception_text_, "unknown exception");
+  }
+  // Whatever state the executive was left in: stop the drives now, from the rig's side.
+  try {
+    rig_.quickStop();
+  } catch (...) {
+  }
+  return RunEnd::kException;
+}
+
+RunEnd LoopRunner::runLoop(const std::atomic<int>* signals) {
   const auto signalled = [&] { return signals != nullptr && signals->load(std::memory_order_relaxed) > 0; };
   double fault_since = -1.0;
   RunEnd end = RunEnd::kDone;

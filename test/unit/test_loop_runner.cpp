@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -256,6 +257,43 @@ TEST(Executive, ANonFiniteSampleIsReportedAsSuchBeforeTheDynamicsSeesIt) {
   EXPECT_TRUE(ex.model().dynamics().active().position_m.allFinite());
   EXPECT_TRUE(ex.model().dynamics().passive().velocity_mps.allFinite());
   EXPECT_STREQ(ex.model().dynamics().stepError(), "");
+}
+
+/// A rig whose read() throws at a given tick (a programming error on the tick path).
+class ThrowingRig final : public rig::RigInterface {
+ public:
+  explicit ThrowingRig(int throw_at) : throw_at_(throw_at) { in_.leg_actual_m = model::LegVector::Constant(0.5); }
+  int quick_stops = 0;
+  void configure() override {}
+  void activate(double) override {}
+  void startSensor(double) override {}
+  void quickStop() override { ++quick_stops; }
+  void reset(double) override {}
+  void shutdown() override {}
+  const rig::RigInput& read(double) override {
+    if (++reads_ == throw_at_) throw std::logic_error("vector::at: index 7 >= 6 (injected)");
+    return in_;
+  }
+  void write(double, const model::LegVector*) override {}
+  [[nodiscard]] bool pacesLoop() const override { return true; }
+  bool endCycle() override { return true; }
+  [[nodiscard]] const char* why() const override { return ""; }
+
+ private:
+  int throw_at_, reads_ = 0;
+  rig::RigInput in_;
+};
+
+TEST(LoopRunner, AnExceptionEscapingATickQuickStopsTheRigAndEndsTheRunWithItsText) {
+  dockhil::testing::MemoryRig m;
+  ThrowingRig rig(25);
+  Executive ex(m.cfg, *m.kin, rig);
+  FakeClock clock;
+  LoopRunner runner(ex, rig, clock);
+  EXPECT_EQ(runner.run(), RunEnd::kException);
+  EXPECT_EQ(rig.quick_stops, 1) << "the drives are stopped from the rig's side at once";
+  EXPECT_NE(std::string(runner.exceptionText()).find("index 7 >= 6"), std::string::npos) << runner.exceptionText();
+  EXPECT_EQ(runner.figures().ticks, 25u);
 }
 
 }  // namespace

@@ -72,6 +72,7 @@ enum class RunEnd : std::uint8_t {
   kFault,      ///< ended in fault (exit_on_fault, or a signal while in fault)
   kMaxTime,    ///< max_time_s reached (a session still moving was quick-stopped)
   kClockLost,  ///< the pacing rig stopped answering (Executive::linkLost latched)
+  kException,  ///< an exception escaped a tick (a programming error): the drives were quick-stopped
 };
 [[nodiscard]] const char* toString(RunEnd end);
 
@@ -87,7 +88,12 @@ class LoopRunner {
   /// is quick-stopped, one in done has its drives shut down, and shutdown_ticks more periods run
   /// (except after kClockLost). `signals` (optional): SIGINT/SIGTERM count of the program; after
   /// one, the loop ends once the executive's safe stop reached done (or hold in fault passed).
+  /// The loop boundary: an exception escaping a tick (nothing on the tick path throws by design;
+  /// this is the net for a programming error) quick-stops the rig at once and ends the run with
+  /// kException; what() is kept in exceptionText().
   RunEnd run(const std::atomic<int>* signals = nullptr);
+  /// The escaped exception's text after RunEnd::kException ("" otherwise).
+  [[nodiscard]] const char* exceptionText() const { return exception_text_; }
 
   [[nodiscard]] bool lockstep() const { return lockstep_; }
   /// Totals and percentiles since the first cycle (percentiles scan the histograms: not per tick).
@@ -96,6 +102,8 @@ class LoopRunner {
   [[nodiscard]] const DurationHistogram& compute() const { return compute_; }
 
  private:
+  RunEnd runLoop(const std::atomic<int>* signals);
+
   Executive& ex_;
   rig::RigInterface& rig_;
   LoopClockSource& clock_;
@@ -108,6 +116,7 @@ class LoopRunner {
   std::uint64_t ticks_ = 0, overruns_ = 0, skipped_ = 0;
   int consecutive_ = 0;
   DurationHistogram latency_, compute_;
+  char exception_text_[256] = {};
 };
 
 }  // namespace dockhil::exec
