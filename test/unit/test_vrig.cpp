@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "dockhil/config/rig_config.h"
+#include "dockhil/exec/executive.h"
+#include "dockhil/exec/loop_runner.h"
 #include "dockhil/hil/can_rig.h"
 #include "dockhil/io/canopen.h"
 #include "dockhil/validation/validation_run.h"
@@ -400,6 +402,60 @@ TEST(Rigs, TheCanAndThePlantRigGiveTheExecutiveIdenticalInputsForTheSamePlant) {
   }
   EXPECT_GT(compared, 2500u) << "tare, run and the return home";
   EXPECT_GT(fresh, compared - 5) << "one new sample per period";
+}
+
+}  // namespace
+}  // namespace dockhil
+
+namespace dockhil {
+namespace {
+
+TEST(Rigs, WhenTheExecutiveDiesMidRunEveryDriveStopsOnItsHeartbeatConsumer) {
+  // The daemon killed (SIGKILL) while the platform moves: nothing more comes from the master.
+  // The drives' own heartbeat consumer (0x1016, can.heartbeat.drive_consumer_ms, written by the
+  // master at boot) must fault every drive — EMCY 0x8130 on the bus — within the consumer time
+  // after the master's last heartbeat, and the legs must stay inside their stroke.
+  testing::MemoryRig m;
+  hil::CanRig rig(m.cfg.can, m.exec_ports, m.waiter, m.options);
+  rig.configure();
+  exec::Executive ex(m.cfg, *m.kin, rig);
+  exec::SystemClock clock;
+  exec::LoopRunner runner(ex, rig, clock);
+  while (ex.state() != exec::State::kRunning) ASSERT_TRUE(runner.cycle()) << rig.why();
+  for (int k = 0; k < 300; ++k) ASSERT_TRUE(runner.cycle());  // in the bounce
+  for (int i = 0; i < model::kNumLegs; ++i)
+    ASSERT_EQ(m.rig->drive(i).consumerHeartbeat() & 0xFFFFu, static_cast<unsigned>(m.cfg.can.master.drive_consumer_ms));
+  // The executive is gone; the virtual rig goes on in real time, 1 ms at a time.
+  const double t_dead = m.rig->time();
+  const double consumer_s = m.cfg.can.master.drive_consumer_ms * 1e-3;
+  const model::LegVector at_death = m.rig->legLengths();
+  std::array<double, model::kNumLegs> faulted_at{};
+  faulted_at.fill(-1.0);
+  int emcy_8130 = 0;
+  for (int k = 1; k <= 500; ++k) {
+    m.rig->advanceTo(t_dead + k * 1e-3);
+    for (int i = 0; i < model::kNumLegs; ++i)
+      if (faulted_at[static_cast<std::size_t>(i)] < 0.0 && m.rig->drive(i).state() == io::Cia402State::kFault)
+        faulted_at[static_cast<std::size_t>(i)] = m.rig->time() - t_dead;
+    io::CanFrame f;
+    for (auto* port : m.exec_ports)
+      while (port->receive(f))
+        if (f.id >= io::kCobEmcyBase + 1 && f.id <= io::kCobEmcyBase + 6 && f.len == 8 &&
+            (f.data[0] | (f.data[1] << 8)) == io::kEmcyHeartbeat)
+          ++emcy_8130;
+  }
+  const auto& geo = m.kin->geometry();
+  const model::LegVector after = m.rig->legLengths();
+  for (int i = 0; i < model::kNumLegs; ++i) {
+    const double t = faulted_at[static_cast<std::size_t>(i)];
+    EXPECT_GT(t, 0.0) << "drive " << i + 1 << " never stopped";
+    // The master's last heartbeat was at most one heartbeat period before it died.
+    EXPECT_LE(t, consumer_s + 2e-3) << "drive " << i + 1;
+    EXPECT_GE(after[i], geo.legs[static_cast<std::size_t>(i)].min_length_m);
+    EXPECT_LE(after[i], geo.legs[static_cast<std::size_t>(i)].max_length_m);
+    EXPECT_LT(std::abs(after[i] - at_death[i]), 5e-3) << "leg " << i + 1 << " ran on after the executive died";
+  }
+  EXPECT_EQ(emcy_8130, model::kNumLegs) << "one heartbeat-error EMCY per drive";
 }
 
 }  // namespace
