@@ -28,8 +28,9 @@ class FakeClock final : public LoopClockSource {
   std::int64_t now_ns = 5 * kPeriodNs;
   std::int64_t wake_latency_ns = 0;  ///< added to every sleep's wake-up
   int sleeps = 0;
+  std::int64_t wall_step_us = 0;  ///< the wall clock stepped (NTP, an operator) by this much
   std::int64_t monotonicNs() override { return now_ns; }
-  std::int64_t wallUs() override { return 1'700'000'000'000'000 + now_ns / 1000; }
+  std::int64_t wallUs() override { return 1'700'000'000'000'000 + now_ns / 1000 + wall_step_us; }
   void sleepUntilNs(std::int64_t deadline_ns) override {
     ++sleeps;
     if (deadline_ns > now_ns) now_ns = deadline_ns;
@@ -294,6 +295,30 @@ TEST(LoopRunner, AnExceptionEscapingATickQuickStopsTheRigAndEndsTheRunWithItsTex
   EXPECT_EQ(rig.quick_stops, 1) << "the drives are stopped from the rig's side at once";
   EXPECT_NE(std::string(runner.exceptionText()).find("index 7 >= 6"), std::string::npos) << runner.exceptionText();
   EXPECT_EQ(runner.figures().ticks, 25u);
+}
+
+TEST(LoopRunner, AWallClockStepOfAnHourMovesUtimeOnlyNeverTheLoop) {
+  for (const std::int64_t step_us : {3'600'000'000LL, -3'600'000'000LL}) {
+    Fixture f;
+    f.rig.work_ns = {100 * kUs};
+    f.clock.wake_latency_ns = 7 * kUs;
+    const std::int64_t t0 = f.clock.now_ns;
+    LoopRunner runner(f.ex, f.rig, f.clock);
+    for (int k = 0; k < 100; ++k) {
+      if (k == 50) f.clock.wall_step_us = step_us;
+      ASSERT_TRUE(runner.cycle());
+    }
+    // The deadlines are on the monotonic clock: 100 periods, no overrun, no skipped period.
+    EXPECT_EQ(f.clock.now_ns, t0 + 100 * kPeriodNs + 7 * kUs + 100 * kUs);
+    EXPECT_EQ(runner.figures().overruns, 0u);
+    EXPECT_EQ(runner.figures().skipped_periods, 0u);
+    EXPECT_DOUBLE_EQ(runner.figures().latency_max_us, 7.0);
+    // utime is the wall clock: it steps with it, by exactly the step; t_s does not.
+    const auto& before = f.records.ticks[49];
+    const auto& after = f.records.ticks[50];
+    EXPECT_EQ(after.utime_us - before.utime_us, 1000 + step_us);
+    EXPECT_DOUBLE_EQ(after.t_s - before.t_s, 1e-3);
+  }
 }
 
 }  // namespace
