@@ -84,7 +84,8 @@ compensation:                   # D(s) = kp T(s)/S(s) plus prediction (seed 002 
   target_damping_ratio: 0.7
   prewarp_mode: fixed           # fixed (at prewarp_hz) | max-band (widest band within 0.1 dB / 0.5 deg)
   prewarp_hz: 0.0               # 0 = the platform's natural frequency
-  transport_delay_s: auto       # auto = actuator.delay_s + sensor.delay_s
+  sensor_delay_s: 0.001         # the F/T path's delay as the compensator knows it (data sheet, identification)
+  transport_delay_s: auto       # auto = platform.delay_s + sensor_delay_s (never the plant's actuator/sensor keys)
   predictor_order: 3            # 2: position, velocity, acceleration; 3: plus jerk
 
 validation:

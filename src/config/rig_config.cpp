@@ -156,6 +156,7 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
     if (!model::parsePrewarpMode(pm, p.prewarp_mode)) c.fail("prewarp_mode", "unknown pre-warp mode '" + pm + "'");
     p.prewarp_hz = c.number("prewarp_hz", Range::nonNegative());
     p.predictor_order = static_cast<int>(c.integer("predictor_order", Range::closed(2, 3)));
+    cfg.compensation_sensor_delay_s = c.number("sensor_delay_s", Range::closed(0.0, 0.1));
     const YAML::Node td = doc->root["compensation"]["transport_delay_s"];
     if (td && td.IsScalar() && td.Scalar() == "auto") {
       (void)c.string("transport_delay_s");
@@ -168,7 +169,9 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
   }
   cfg.compensation.period_s = cfg.period_s;
   if (cfg.transport_delay_auto) {
-    cfg.compensation.transport_delay_s = cfg.plant.actuator.delay_s + cfg.plant.sensor.delay_s;
+    // What the compensator knows (identified or from data sheets), never the plant's own
+    // parameters: the platform's delay in S(s) plus the F/T path's delay.
+    cfg.compensation.transport_delay_s = cfg.compensation.platform.delay_s + cfg.compensation_sensor_delay_s;
   }
   {
     Reader v = root.child("validation");

@@ -78,6 +78,20 @@ TEST(Validation, TareRemovesALargeSensorBias) {
   EXPECT_FALSE(untared.passed && std::abs(untared.metrics.rebound - ref.metrics.rebound) < 1e-3);
 }
 
+TEST(Validation, EveryCompensationKeyActs) {
+  // compensation.platform.delay_s used to change nothing (the horizon came from the plant's own
+  // delays): a mis-identified delay must now show in R, in the direction the physics says (a
+  // horizon too short leaves phase lag: R > 1; too long over-compensates: R < 1).
+  const RunResult ref = run({});
+  const RunResult short_delay = run({"compensation.platform.delay_s=0.0025"});
+  const RunResult long_delay = run({"compensation.platform.delay_s=0.0035"});
+  ASSERT_TRUE(ref.metrics.ok && short_delay.metrics.ok && long_delay.metrics.ok);
+  EXPECT_GT(short_delay.metrics.rebound, ref.metrics.rebound + 0.005);
+  EXPECT_LT(long_delay.metrics.rebound, ref.metrics.rebound - 0.005);
+  const RunResult sensor = run({"compensation.sensor_delay_s=0.0015"});
+  EXPECT_LT(sensor.metrics.rebound, ref.metrics.rebound - 0.005);
+}
+
 TEST(Validation, DeterministicForAGivenConfig) {
   const RunResult a = run({}), b = run({});
   EXPECT_EQ(a.metrics.wnc_radps, b.metrics.wnc_radps);

@@ -62,7 +62,7 @@ TEST(RigConfig, ReferenceFileLoads) {
   EXPECT_DOUBLE_EQ(c.plant.contact.stiffness_N_per_m, 1e5);
   EXPECT_EQ(c.compensation.mode, model::CompensationMode::kLeadPredict);
   EXPECT_TRUE(c.transport_delay_auto);
-  EXPECT_NEAR(c.compensation.transport_delay_s, c.plant.actuator.delay_s + c.plant.sensor.delay_s, 1e-15);
+  EXPECT_NEAR(c.compensation.transport_delay_s, c.compensation.platform.delay_s + c.compensation_sensor_delay_s, 1e-15);
   EXPECT_EQ(c.platform.closures[3].leg_tip_link, "leg4_tip");
   EXPECT_EQ(c.validation.sweep_kp.size(), 3u);
   // rpy (pi, 0, 0): P's z points along the top's -z.
@@ -84,6 +84,15 @@ TEST(RigConfig, WrongTypeIsNamed) {
   const std::string err = errorOf(writeVariant("type.yaml", text));
   EXPECT_NE(err.find(":" + std::to_string(lineOf(text, "stiffness_N_per_m: stiff")) + ":"), std::string::npos) << err;
   EXPECT_NE(err.find("contact.stiffness_N_per_m: expected a number > 0, got 'stiff'"), std::string::npos) << err;
+}
+
+TEST(RigConfig, TheCompensatorIsNeverToldThePlantsDelays) {
+  // transport_delay_s: auto comes from the compensator's own keys; the plant's may differ.
+  const RigConfig c = loadRigConfig(kRef, {"actuator.delay_s=0.0045", "sensor.delay_s=0.002"});
+  EXPECT_NEAR(c.compensation.transport_delay_s, 0.004, 1e-15) << "platform.delay_s 0.003 + sensor_delay_s 0.001";
+  const RigConfig d = loadRigConfig(kRef, {"compensation.platform.delay_s=0.0035", "compensation.sensor_delay_s=0.0012"});
+  EXPECT_NEAR(d.compensation.transport_delay_s, 0.0047, 1e-15);
+  EXPECT_DOUBLE_EQ(d.plant.actuator.delay_s, 0.003) << "and the plant keeps its own";
 }
 
 TEST(RigConfig, MissingKeyIsNamed) {

@@ -55,7 +55,10 @@ struct RigConfig {
   PlatformConfig platform;
   model::PlantParams plant;          ///< A_in_base filled in by resolveMounting()
   model::CompensationParams compensation;
-  bool transport_delay_auto = true;  ///< transport_delay_s = actuator delay + sensor delay
+  /// transport_delay_s: auto = compensation.platform.delay_s + compensation.sensor_delay_s (the
+  /// compensator's own knowledge, never the plant's actuator.delay_s / sensor.delay_s).
+  bool transport_delay_auto = true;
+  double compensation_sensor_delay_s = 0.0;  ///< compensation.sensor_delay_s: the F/T path's delay, s
   ValidationConfig validation;
   CanConfig can;                     ///< optional `can:` section (CAN backend and virtual rig)
   ExecConfig executive;              ///< optional `executive:` section (the daemon)
