@@ -93,6 +93,7 @@ validation:
   max_rebound_error: 0.05       # seed 002 eq. 14
   contact_threshold_N: 0.5
   tare_s: 0.1
+  metrics: edges                # edges (threshold crossings) | fit (contact model fitted to the pulse, with 95 % intervals: noisy sensors)
   sweep:
     modes: [none, lead, predict, lead+predict]
     kp: [0.8, 1.0, 1.2]

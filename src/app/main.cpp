@@ -1,4 +1,5 @@
 // dockhil: command-line entry point. Thin: parses arguments and calls the libraries.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -8,6 +9,8 @@
 #include <iostream>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "app_common.h"
 #include "command_sender.h"
@@ -41,6 +44,8 @@ const char* kUsage =
     "  --set KEY=VALUE    Override one configuration key, e.g. --set compensation.kp=0.8\n"
     "                     (repeatable; the key must exist in the file).\n"
     "  --sweep            Run the grid validation.sweep.modes x validation.sweep.kp and print a table.\n"
+    "  --repeat N         Run N times with sensor seeds seed, seed+1, ...: mean, spread and the\n"
+    "                     worst case of e_f and e_r (in process).\n"
     "  --json FILE        Write the result (a list of results with --sweep) as JSON.\n"
     "  --no-series        Leave the per-tick signals out of the JSON.\n"
     "  --backend B        inprocess (default): the plant model in this process.\n"
@@ -60,6 +65,7 @@ struct Options {
   std::vector<std::string> overrides;
   std::string json;
   bool sweep = false;
+  long repeat = 0;
   bool series = true;
   bool can = false;
   double connect_timeout_s = 10.0;
@@ -78,6 +84,13 @@ Options parseValidate(int argc, char** argv) {
       o.json = value("--json");
     } else if (a == "--sweep") {
       o.sweep = true;
+    } else if (a == "--repeat") {
+      const std::string n = value("--repeat");
+      char* end = nullptr;
+      const long v = std::strtol(n.c_str(), &end, 10);
+      if (end == n.c_str() || *end != '\0' || v < 2 || v > 100000)
+        throw UsageError("--repeat needs a whole number of runs from 2 to 100000, not '" + n + "'");
+      o.repeat = v;
     } else if (a == "--no-series") {
       o.series = false;
     } else if (a == "--backend") {
@@ -108,10 +121,14 @@ void printResult(const dockhil::validation::RunResult& r, const dockhil::config:
     return;
   }
   std::printf("  analytic wn          %.6f rad/s (%.4f Hz)\n", m.wn_radps, m.wn_radps / (2 * M_PI));
-  std::printf("  replicated wnc       %.6f rad/s (%.4f Hz)\n", m.wnc_radps, m.wnc_radps / (2 * M_PI));
+  std::printf("  replicated wnc       %.6f rad/s (%.4f Hz)", m.wnc_radps, m.wnc_radps / (2 * M_PI));
+  if (m.wnc_ci95_radps > 0.0) std::printf("  +- %.4f (95 %%, fit; force noise %.3f N)", m.wnc_ci95_radps, m.noise_N);
+  std::printf("\n");
   std::printf("  frequency error e_f  %.4f %%  (limit %.2f %%)\n", 100 * m.frequency_error,
               100 * cfg.validation.max_frequency_error);
-  std::printf("  rebound R            %.6f  (v_in %.6f m/s, v_out %.6f m/s)\n", m.rebound, m.v_in_mps, m.v_out_mps);
+  std::printf("  rebound R            %.6f", m.rebound);
+  if (m.rebound_ci95 > 0.0) std::printf(" +- %.6f (95 %%)", m.rebound_ci95);
+  std::printf("  (v_in %.6f m/s, v_out %.6f m/s)\n", m.v_in_mps, m.v_out_mps);
   std::printf("  rebound error e_r    %.4f %%  (limit %.2f %%)\n", 100 * m.rebound_error,
               100 * cfg.validation.max_rebound_error);
   std::printf("  peak force           %.3f N\n", m.peak_force_N);
@@ -119,6 +136,63 @@ void printResult(const dockhil::validation::RunResult& r, const dockhil::config:
               cfg.plant.contact.mode == dockhil::model::ContactMode::kBilateral ? " (period)" : "");
   if (!r.failure.empty()) std::printf("  stopped: %s\n", r.failure.c_str());
   std::printf("  result               %s\n", r.passed ? "PASS" : "FAIL");
+}
+
+/// N runs over the sensor noise seeds: the spread of the metrics and their worst case.
+int runRepeat(const Options& o, const dockhil::config::RigConfig& cfg, const dockhil::model::StewartKinematics& kin) {
+  using namespace dockhil;
+  std::vector<double> ef, er, r, wnc;
+  nlohmann::json runs = nlohmann::json::array();
+  long failed = 0;
+  for (long i = 0; i < o.repeat; ++i) {
+    config::RigConfig c = cfg;
+    c.plant.sensor.seed = cfg.plant.sensor.seed + static_cast<std::uint64_t>(i);
+    const auto res = validation::runValidation(c, kin, false);
+    runs.push_back(validation::toJsonValue(res, c, false));
+    if (!res.metrics.ok) {
+      ++failed;
+      std::printf("  seed %llu: %s\n", static_cast<unsigned long long>(c.plant.sensor.seed), res.failure.c_str());
+      continue;
+    }
+    ef.push_back(res.metrics.frequency_error);
+    er.push_back(res.metrics.rebound_error);
+    r.push_back(res.metrics.rebound);
+    wnc.push_back(res.metrics.wnc_radps);
+  }
+  const auto stats = [](const std::vector<double>& v, double& mean, double& sd, double& worst) {
+    mean = sd = worst = 0.0;
+    if (v.empty()) return;
+    for (double x : v) mean += x;
+    mean /= static_cast<double>(v.size());
+    for (double x : v) sd += (x - mean) * (x - mean);
+    sd = v.size() > 1 ? std::sqrt(sd / static_cast<double>(v.size() - 1)) : 0.0;
+    worst = *std::max_element(v.begin(), v.end());
+  };
+  double m_ef, s_ef, w_ef, m_er, s_er, w_er, m_r, s_r, w_r, m_w, s_w, w_w;
+  stats(ef, m_ef, s_ef, w_ef);
+  stats(er, m_er, s_er, w_er);
+  stats(r, m_r, s_r, w_r);
+  stats(wnc, m_w, s_w, w_w);
+  std::printf("dockhil validate --repeat %ld (%s metrics, sensor noise %.3g N): %zu measured, %ld failed\n", o.repeat,
+              cfg.validation.metrics_fit ? "fit" : "edges", cfg.plant.sensor.noise_force_N, ef.size(), failed);
+  std::printf("  R     mean %.6f  sd %.6f\n  wnc   mean %.6f rad/s  sd %.6f\n", m_r, s_r, m_w, s_w);
+  std::printf("  e_f   mean %.4f %%  sd %.4f %%  worst %.4f %%\n", 100 * m_ef, 100 * s_ef, 100 * w_ef);
+  std::printf("  e_r   mean %.4f %%  sd %.4f %%  worst %.4f %%\n", 100 * m_er, 100 * s_er, 100 * w_er);
+  const bool passed = failed == 0 && w_ef <= cfg.validation.max_frequency_error && w_er <= cfg.validation.max_rebound_error;
+  std::printf("  result (the worst case against the thresholds)  %s\n", passed ? "PASS" : "FAIL");
+  if (!o.json.empty()) {
+    std::ofstream out(o.json);
+    if (!out) throw std::runtime_error("cannot write --json file '" + o.json + "'");
+    out << nlohmann::json{{"runs", runs},
+                          {"frequency_error", {{"mean", m_ef}, {"sd", s_ef}, {"worst", w_ef}}},
+                          {"rebound_error", {{"mean", m_er}, {"sd", s_er}, {"worst", w_er}}},
+                          {"rebound", {{"mean", m_r}, {"sd", s_r}}},
+                          {"wnc_radps", {{"mean", m_w}, {"sd", s_w}}},
+                          {"failed", failed}}
+               .dump(2)
+        << "\n";
+  }
+  return passed ? kExitPassed : kExitFailedThresholds;
 }
 
 int runValidate(const Options& o) {
@@ -160,6 +234,10 @@ int runValidate(const Options& o) {
     }
     if (r.rig_fault) return kExitRigFault;
     return r.passed ? kExitPassed : kExitFailedThresholds;
+  }
+  if (o.repeat > 0) {
+    if (o.sweep) throw UsageError("--repeat and --sweep do not go together");
+    return runRepeat(o, cfg, kin);
   }
   if (!o.sweep) {
     const auto r = validation::runValidation(cfg, kin, o.series && !o.json.empty());

@@ -180,6 +180,7 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
     p.max_rebound_error = v.number("max_rebound_error", Range::positive());
     p.contact_threshold_N = v.number("contact_threshold_N", Range::positive());
     p.tare_s = v.number("tare_s", Range::nonNegative());
+    p.metrics_fit = v.choice("metrics", {"edges", "fit"}) == "fit";
     Reader sw = v.child("sweep");
     for (const auto& m : sw.strings("modes")) p.sweep_modes.push_back(parseMode(sw, "modes", m));
     p.sweep_kp = sw.numbers("kp", Range{0.0, 10.0, true, false});

@@ -160,6 +160,170 @@ Metrics analyseBilateral(const Signals& s, double wn_radps, int skip_half_cycles
 }
 
 // ---------------------------------------------------------------------------------------------
+namespace {
+
+/// Least-squares line y = a + b (t - tc) over samples [k0, k1); its value at t and the standard
+/// error of that value. False when fewer than 3 samples.
+bool lineAt(const Signals& s, std::size_t k0, std::size_t k1, double t, double& value, double& se) {
+  if (k1 <= k0 + 2 || k1 > s.velocity_mps.size()) return false;
+  const double n = static_cast<double>(k1 - k0);
+  double st = 0.0, sy = 0.0;
+  for (std::size_t k = k0; k < k1; ++k) {
+    st += s.t0_s + static_cast<double>(k) * s.period_s;
+    sy += s.velocity_mps[k];
+  }
+  const double tm = st / n, ym = sy / n;
+  double stt = 0.0, sty = 0.0;
+  for (std::size_t k = k0; k < k1; ++k) {
+    const double dt = s.t0_s + static_cast<double>(k) * s.period_s - tm;
+    stt += dt * dt;
+    sty += dt * (s.velocity_mps[k] - ym);
+  }
+  const double b = stt > 0.0 ? sty / stt : 0.0;
+  double rss = 0.0;
+  for (std::size_t k = k0; k < k1; ++k) {
+    const double dt = s.t0_s + static_cast<double>(k) * s.period_s - tm;
+    const double r = s.velocity_mps[k] - (ym + b * dt);
+    rss += r * r;
+  }
+  const double sigma2 = rss / (n - 2.0);
+  value = ym + b * (t - tm);
+  se = std::sqrt(sigma2 * (1.0 / n + (t - tm) * (t - tm) / std::max(stt, 1e-300)));
+  return true;
+}
+
+}  // namespace
+
+Metrics analyseUnilateralFit(const Signals& s, double wn_radps, double window_s) {
+  Metrics m;
+  m.wn_radps = wn_radps;
+  const std::size_t n = s.force_N.size();
+  const double T = s.period_s;
+  if (s.velocity_mps.size() != n || n < 16) {
+    m.error = n < 16 ? "signal too short" : "force and velocity signals differ in length";
+    return m;
+  }
+  // 1. Locate the pulse on a 9-sample moving average: its peak, and the samples above 30 % of it.
+  constexpr std::size_t kHalf = 4;
+  std::vector<double> smooth(n, 0.0);
+  double acc = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    acc += s.force_N[k];
+    if (k >= 2 * kHalf + 1) acc -= s.force_N[k - 2 * kHalf - 1];
+    if (k >= 2 * kHalf) smooth[k - kHalf] = acc / static_cast<double>(2 * kHalf + 1);
+  }
+  const auto kp = static_cast<std::size_t>(std::max_element(smooth.begin(), smooth.end()) - smooth.begin());
+  const double peak = smooth[kp];
+  std::size_t ka = kp, kb = kp;
+  while (ka > 0 && smooth[ka - 1] > 0.3 * peak) --ka;
+  while (kb + 1 < n && smooth[kb + 1] > 0.3 * peak) ++kb;
+  // Noise of the force outside any contact (the first samples) tells whether a pulse is there.
+  double noise2 = 0.0;
+  const std::size_t nq = std::min<std::size_t>(ka > 20 ? ka - 10 : 0, 200);
+  for (std::size_t k = 0; k < nq; ++k) noise2 += s.force_N[k] * s.force_N[k];
+  const double noise = nq > 0 ? std::sqrt(noise2 / static_cast<double>(nq)) : 0.0;
+  if (!(peak > 0.0) || kb - ka < 6 || peak < 10.0 * noise / 3.0) {
+    m.error = "no contact pulse found above the noise";
+    return m;
+  }
+  if (ka < 3 || kb + 3 >= n) {
+    m.error = "the contact pulse touches the start or the end of the run";
+    return m;
+  }
+  // 2. Gauss-Newton on A sin(w (t - t0)) over the raw samples ka..kb (all of them inside the pulse).
+  const double frac = 1.0 - 2.0 * std::asin(0.3) / M_PI;  // share of a half sine above 30 % of its peak
+  double w = M_PI * frac / (static_cast<double>(kb - ka) * T);
+  double A = peak;
+  double t0 = s.t0_s + 0.5 * static_cast<double>(ka + kb) * T - 0.5 * M_PI / w;
+  double cov_ww = 0.0, rss = 0.0;
+  const std::size_t np = kb - ka + 1;
+  for (int it = 0; it < 50; ++it) {
+    double JtJ[3][3] = {}, Jtr[3] = {};
+    rss = 0.0;
+    for (std::size_t k = ka; k <= kb; ++k) {
+      const double t = s.t0_s + static_cast<double>(k) * T;
+      const double ph = w * (t - t0), sn = std::sin(ph), cs = std::cos(ph);
+      const double r = s.force_N[k] - A * sn;
+      const double J[3] = {sn, A * cs * (t - t0), -A * w * cs};  // d(model)/d(A, w, t0)
+      for (int a = 0; a < 3; ++a) {
+        Jtr[a] += J[a] * r;
+        for (int b = 0; b < 3; ++b) JtJ[a][b] += J[a] * J[b];
+      }
+      rss += r * r;
+    }
+    // Solve JtJ d = Jtr (3x3, Cramer).
+    const auto det3 = [](const double M[3][3]) {
+      return M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+             M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+    };
+    const double D = det3(JtJ);
+    if (!(std::abs(D) > 0.0)) break;
+    double d[3];
+    for (int c = 0; c < 3; ++c) {
+      double Mc[3][3];
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) Mc[a][b] = b == c ? Jtr[a] : JtJ[a][b];
+      d[c] = det3(Mc) / D;
+    }
+    // The (w, w) element of JtJ's inverse, for the confidence interval.
+    cov_ww = (JtJ[0][0] * JtJ[2][2] - JtJ[0][2] * JtJ[2][0]) / D;
+    A += d[0];
+    w += d[1];
+    t0 += d[2];
+    if (std::abs(d[1]) < 1e-12 * std::abs(w) && std::abs(d[2]) < 1e-12) break;
+  }
+  const double sigma2 = rss / static_cast<double>(np > 3 ? np - 3 : 1);
+  if (!(w > 0.0) || !std::isfinite(t0)) {
+    m.error = "the contact model fit did not converge";
+    return m;
+  }
+  m.noise_N = std::sqrt(sigma2);
+  m.wnc_radps = w;
+  m.wnc_ci95_radps = 1.96 * std::sqrt(std::max(sigma2 * cov_ww, 0.0));
+  m.peak_force_N = A;
+  m.contact_start_s = t0;
+  m.contact_duration_s = M_PI / w;
+  // 3. Velocities: lines over window_s before the contact and after it, 5 periods clear of it.
+  const double t_off = t0 + M_PI / w;
+  const auto index = [&](double t) {
+    return static_cast<std::size_t>(std::clamp((t - s.t0_s) / T, 0.0, static_cast<double>(n)));
+  };
+  const std::size_t b1 = index(t0 - 5.0 * T), b0 = index(t0 - 5.0 * T - window_s);
+  const std::size_t a0 = index(t_off + 5.0 * T) + 1, a1 = index(t_off + 5.0 * T + window_s) + 1;
+  double se_in = 0.0, se_out = 0.0;
+  if (!lineAt(s, b0, b1, t0, m.v_in_mps, se_in) || !lineAt(s, a0, std::min(a1, n), t_off, m.v_out_mps, se_out)) {
+    m.error = "not enough samples before or after the contact for the velocities";
+    return m;
+  }
+  if (!(m.v_in_mps < 0.0)) {
+    m.error = "the mechanisms were not approaching before the contact (v_in >= 0)";
+    return m;
+  }
+  m.rebound = -m.v_out_mps / m.v_in_mps;
+  // The velocities are the simulated bodies': the force noise enters them through the dynamics,
+  // as a random walk of the noise impulse, sigma T sqrt(n) / mu in velocity after n samples, where
+  // mu = impulse / change of velocity is the contact's effective mass (from the pulse itself). R
+  // is a ratio of velocities of opposite signs: the walk over the window before the contact moves
+  // both (by (1 + R)), the walk from there to the window after moves v_out alone. The lines' own
+  // standard errors are added (they dominate for a measured velocity).
+  const double impulse = 2.0 * A / w;
+  const double dv = std::abs(m.v_out_mps - m.v_in_mps);
+  double walk_pre = 0.0, walk_span = 0.0;
+  if (dv > 0.0) {
+    const double step = std::sqrt(sigma2) * T / (impulse / dv);
+    walk_pre = step * std::sqrt(window_s / T);
+    walk_span = step * std::sqrt((M_PI / w + window_s) / T);
+  }
+  const double vin2 = m.v_in_mps * m.v_in_mps;
+  const double var_R = ((1.0 + m.rebound) * (1.0 + m.rebound) * (walk_pre * walk_pre + se_in * se_in) +
+                        walk_span * walk_span + se_out * se_out) / vin2;
+  const double rel = std::sqrt(var_R) / std::max(std::abs(m.rebound), 1e-300);
+  m.rebound_ci95 = 1.96 * std::abs(m.rebound) * rel;
+  finishErrors(m);
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
 ContactAnalyser::ContactAnalyser(bool unilateral, double period_s, double threshold_N, double wn_radps,
                                  int settle_samples, int skip_half_cycles)
     : unilateral_(unilateral),

@@ -143,9 +143,13 @@ RunResult runValidation(const config::RigConfig& cfg, const model::StewartKinema
     if (end == exec::RunEnd::kClockLost && ex.fault().text[0] == '\0') result.failure = rig.why();
   }
   const double wn = naturalFrequency(c.plant.contact.stiffness_N_per_m, c.active.mass_kg, c.passive.mass_kg);
-  result.metrics = c.plant.contact.mode == model::ContactMode::kUnilateral
-                       ? analyseUnilateral(sig, c.validation.contact_threshold_N, wn)
-                       : analyseBilateral(sig, wn);
+  if (c.plant.contact.mode == model::ContactMode::kBilateral) {
+    result.metrics = analyseBilateral(sig, wn);
+  } else if (c.validation.metrics_fit) {
+    result.metrics = analyseUnilateralFit(sig, wn);
+  } else {
+    result.metrics = analyseUnilateral(sig, c.validation.contact_threshold_N, wn);
+  }
   if (result.failure.empty() && !result.metrics.ok) result.failure = result.metrics.error;
   result.passed = result.failure.empty() && result.metrics.frequency_error <= c.validation.max_frequency_error &&
                   result.metrics.rebound_error <= c.validation.max_rebound_error;
@@ -177,6 +181,10 @@ nlohmann::json toJsonValue(const RunResult& r, const config::RigConfig& cfg, boo
       {"peak_force_N", m.peak_force_N},
       {"contact_start_s", m.contact_start_s},
       {"contact_duration_s", m.contact_duration_s},
+      {"metrics", cfg.validation.metrics_fit ? "fit" : "edges"},
+      {"wnc_ci95_radps", m.wnc_ci95_radps},
+      {"rebound_ci95", m.rebound_ci95},
+      {"force_noise_N", m.noise_N},
       {"max_frequency_error", cfg.validation.max_frequency_error},
       {"max_rebound_error", cfg.validation.max_rebound_error},
       {"passed", r.passed},

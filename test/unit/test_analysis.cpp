@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "dockhil/validation/analysis.h"
@@ -168,6 +169,60 @@ TEST(ContactAnalyser, EqualsTheBatchAnalysisOnBilateralOscillations) {
     short_s.velocity_mps.push_back(0.0);
   }
   expectSame(analyseBilateral(short_s, 1.0), streamed(short_s, false, 0.5, 1.0), "fewer than two cycles");
+}
+
+// ---- the fit survives noise --------------------------------------------------------------
+
+TEST(AnalysisFit, RecoversFrequencyAndReboundFromAHalfSineUnderNoiseWithinItsConfidence) {
+  const double w = 25.8, R = 0.97;
+  const Signals clean = halfSine(w, -0.01, R, 0.4, 38.7);
+  const Metrics c = analyseUnilateralFit(clean, w);
+  ASSERT_TRUE(c.ok) << c.error;
+  EXPECT_NEAR(c.wnc_radps, w, 1e-6 * w) << "a clean half sine is the model";
+  EXPECT_NEAR(c.rebound, R, 1e-6);
+  EXPECT_NEAR(c.peak_force_N, 38.7, 1e-6);
+  for (const double sigma : {0.5, 1.0}) {
+    int inside_w = 0, inside_r = 0;
+    const int trials = 20;
+    for (int seed = 1; seed <= trials; ++seed) {
+      Signals s = clean;
+      std::mt19937 rng(static_cast<unsigned>(seed));
+      std::normal_distribution<double> noise(0.0, sigma);
+      for (double& f : s.force_N) f += noise(rng);
+      // The velocities are the simulated bodies' (the force noise enters them through the
+      // dynamics): a random walk of the noise impulse on the reduced mass, 150 kg, from where the
+      // analysis starts to look (100 ms before the contact; the walk before that is part of the
+      // approach velocity itself).
+      double dv = 0.0;
+      for (std::size_t k = 295; k < s.velocity_mps.size(); ++k) {
+        dv -= s.force_N[k] - clean.force_N[k] == 0.0 ? 0.0 : (s.force_N[k] - clean.force_N[k]) * s.period_s / 150.0;
+        s.velocity_mps[k] += dv;
+      }
+      const Metrics m = analyseUnilateralFit(s, w);
+      ASSERT_TRUE(m.ok) << "sigma " << sigma << " seed " << seed << ": " << m.error;
+      EXPECT_GT(m.rebound, 0.0);
+      EXPECT_LT(m.frequency_error, 0.03) << "sigma " << sigma << " seed " << seed;
+      EXPECT_LT(m.wnc_ci95_radps, 0.02 * w) << "about 1 % at 1 N on a 38.7 N pulse";
+      EXPECT_NEAR(m.noise_N, sigma, 0.3 * sigma) << "the residuals are the noise";
+      inside_w += std::abs(m.wnc_radps - w) <= m.wnc_ci95_radps ? 1 : 0;
+      inside_r += std::abs(m.rebound - R) <= m.rebound_ci95 ? 1 : 0;
+    }
+    // 95 % intervals: at least 15 of 20 cover the truth (P(fewer) < 0.3 % if they are honest).
+    EXPECT_GE(inside_w, 15) << "sigma " << sigma;
+    EXPECT_GE(inside_r, 15) << "sigma " << sigma;
+  }
+}
+
+TEST(AnalysisFit, ReportsWhyItCannotMeasure) {
+  Signals flat;
+  flat.period_s = 1e-3;
+  flat.force_N.assign(1000, 0.0);
+  flat.velocity_mps.assign(1000, -0.01);
+  EXPECT_FALSE(analyseUnilateralFit(flat, 25.8).ok);
+  const Signals late = halfSine(25.8, -0.01, 1.0, 0.95, 38.7);
+  const Metrics m = analyseUnilateralFit(late, 25.8);
+  EXPECT_FALSE(m.ok);
+  EXPECT_FALSE(m.error.empty());
 }
 
 }  // namespace

@@ -41,6 +41,9 @@ struct ValidationConfig {
   double max_rebound_error = 0.05;    ///< e_r threshold (seed 002 eq. 14)
   double contact_threshold_N = 0.5;   ///< compression force that counts as contact
   double tare_s = 0.1;                ///< sensor bias estimated over this time at the start
+  /// Unilateral metrics: false "edges" (debounced threshold crossings, validation::analyseUnilateral),
+  /// true "fit" (the contact model fitted to the pulse, with confidence intervals: noisy sensors).
+  bool metrics_fit = false;
   std::vector<model::CompensationMode> sweep_modes;
   std::vector<double> sweep_kp;
 };

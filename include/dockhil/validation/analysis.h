@@ -41,6 +41,11 @@ struct Metrics {
   double contact_start_s = 0.0;
   double contact_duration_s = 0.0;  ///< unilateral: zero to zero; bilateral: mean period
   int cycles = 0;                   ///< bilateral: half cycles used
+  /// Fit method only (analyseUnilateralFit): 95 % confidence half-widths from the residuals
+  /// (0 when not computed).
+  double wnc_ci95_radps = 0.0;
+  double rebound_ci95 = 0.0;
+  double noise_N = 0.0;             ///< fit: RMS of the force residuals
 };
 
 [[nodiscard]] double naturalFrequency(double stiffness_N_per_m, double m1_kg, double m2_kg);
@@ -49,6 +54,15 @@ struct Metrics {
 [[nodiscard]] Metrics analyseUnilateral(const Signals& s, double threshold_N, double wn_radps,
                                         int settle_samples = 10);
 [[nodiscard]] Metrics analyseBilateral(const Signals& s, double wn_radps, int skip_half_cycles = 1);
+
+/// A unilateral contact measured so that it survives sensor noise: the pulse is located on a
+/// smoothed force (not a threshold crossing of the raw one), the contact model
+/// F(t) = A sin(wnc (t - t_on)) is fitted (Gauss-Newton) to every sample of the pulse above 30 %
+/// of its peak, and v_in / v_out are the values at t_on and t_on + pi/wnc of straight lines
+/// fitted to the velocity over `window_s` before and after the contact. Each of wnc and R comes
+/// with a 95 % confidence half-width from its residuals. On a clean pulse it agrees with
+/// analyseUnilateral to the pulse's departure from a half sine.
+[[nodiscard]] Metrics analyseUnilateralFit(const Signals& s, double wn_radps, double window_s = 0.1);
 
 /// The same metrics computed while the samples arrive, in constant memory: the daemon's run
 /// summary of an arbitrarily long session. result() equals analyseUnilateral / analyseBilateral
