@@ -123,6 +123,7 @@ can:                            # CAN backend: `dockhil validate --backend can` 
     drive_ms: 50                # 0x1017 written to each drive
     master_ms: 50               # the master's own heartbeat
     drive_consumer_ms: 150      # 0x1016:01 on each drive: stop safely if the master goes quiet
+    allow_no_consumer: false    # optional; drive_consumer_ms: 0 is refused unless this is true
     loss_factor: 3              # a drive heartbeat is lost after 3 x drive_ms
   timeouts: {bootup_s: 2.0, sdo_s: 0.2, start_s: 0.2, state_s: 0.2, tpdo_s: 0.01}
   sensor:
@@ -132,6 +133,8 @@ can:                            # CAN backend: `dockhil validate --backend can` 
     counts_per_N: 50.0
     counts_per_Nm: 2000.0
     stale_after_periods: 3
+    disorder_limit: 4           # optional: late or duplicate samples (counter not ahead of the newest)
+    disorder_window_periods: 1000 #   tolerated within this many ticks; one more: sensor_disorder (docs/safety.md)
 
 executive:                      # the daemon (dockhild); docs/executive.md
   realtime:
@@ -147,6 +150,8 @@ executive:                      # the daemon (dockhild); docs/executive.md
     torque_stop_Nm: 40.0
     leg_velocity_mps: 0.0       # 0: the URDF's leg velocity limit
     leg_accel_mps2: 20.0        # the reference run peaks at 7.9 m/s^2 (lead filter at separation)
+    leg_jerk_mps3: 3.5e4        # optional; the reference run peaks at 1.76e4 m/s^3 (separation; sensor noise
+                                #   through the predictor); above 2 x leg_accel_mps2 / T = 4e4 it could never trip
     stroke_margin_m: 0.002
     energy_growth_rel: 0.05     # passivity observer: net energy injected into the contact above
     energy_floor_J: 0.0002      #   max(5 % of the energy absorbed, 0.2 mJ) is a fault (R = 1.05: 0.77 mJ)
@@ -170,6 +175,6 @@ executive:                      # the daemon (dockhild); docs/executive.md
     auto_start: true
   tare_s: 0.2
   tare_min_samples: 50
-  run_s: 0.0                    # 0: scenario.duration_s
+  run_s: 0.0                    # 0: scenario.duration_s; at most 3600
   exit_when_done: true
   summary_file: ""              # dockhild --summary overrides

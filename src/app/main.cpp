@@ -1,4 +1,5 @@
 // dockhil: command-line entry point. Thin: parses arguments and calls the libraries.
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -123,6 +124,13 @@ void printResult(const dockhil::validation::RunResult& r, const dockhil::config:
 
 int runValidate(const Options& o) {
   using namespace dockhil;
+  // The output file is opened before the run: a path that cannot be written is a usage error
+  // (exit 2), not a failure after the run.
+  std::ofstream json_out;
+  if (!o.json.empty()) {
+    json_out.open(o.json);
+    if (!json_out) throw UsageError("cannot write --json file '" + o.json + "': " + std::strerror(errno));
+  }
   dockhil::app::LoadedRig loaded = dockhil::app::loadRig(o.config, o.overrides);
   config::RigConfig& cfg = loaded.cfg;
   const model::StewartKinematics& kin = *loaded.kin;
@@ -153,10 +161,8 @@ int runValidate(const Options& o) {
                 static_cast<unsigned long long>(can_rig.stats().unknown_frames));
     printResult(r, cfg);
     json = validation::toJson(r, cfg, o.series);
-    if (!o.json.empty()) {
-      std::ofstream out(o.json);
-      if (!out) throw std::runtime_error("cannot write --json file '" + o.json + "'");
-      out << json;
+    if (!o.json.empty() && !(json_out << json).flush()) {
+      throw std::runtime_error("cannot write --json file '" + o.json + "'");
     }
     if (r.rig_fault) return kExitRigFault;
     return r.passed ? kExitPassed : kExitFailedThresholds;
@@ -200,10 +206,8 @@ int runValidate(const Options& o) {
                 " the e_f/e_r thresholds apply; at kp != 1 'PASS (sqrt kp)' means ratio within 2 %% and e_r\n"
                 " within its threshold.)\n");
   }
-  if (!o.json.empty()) {
-    std::ofstream out(o.json);
-    if (!out) throw std::runtime_error("cannot write --json file '" + o.json + "'");
-    out << json;
+  if (!o.json.empty() && !(json_out << json).flush()) {
+    throw std::runtime_error("cannot write --json file '" + o.json + "'");
   }
   return all_passed ? kExitPassed : kExitFailedThresholds;
 }

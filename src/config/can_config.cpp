@@ -66,6 +66,15 @@ CanConfig readCanConfig(Reader c, double period_s) {
     out.master.master_heartbeat_ms = static_cast<std::uint16_t>(h.integer("master_ms", Range::closed(0, 65535)));
     out.master.drive_consumer_ms = static_cast<std::uint16_t>(h.integer("drive_consumer_ms", Range::closed(0, 65535)));
     out.master.heartbeat_loss_factor = static_cast<int>(h.integer("loss_factor", Range::closed(2, 100)));
+    // Without a consumer a drive keeps following its last target when the master dies: only an
+    // explicit key may switch that off.
+    const bool allow_no_consumer = h.has("allow_no_consumer") && h.boolean("allow_no_consumer");
+    if (out.master.drive_consumer_ms == 0 && !allow_no_consumer) {
+      h.fail("drive_consumer_ms",
+             "0 switches off the drives' own stop when the master goes quiet (a crashed daemon would leave "
+             "them enabled); give a time above can.heartbeat.master_ms, or set "
+             "can.heartbeat.allow_no_consumer: true to run without it");
+    }
     h.finish();
   }
   {
@@ -85,6 +94,11 @@ CanConfig readCanConfig(Reader c, double period_s) {
     out.sensor.counts_per_N = s.number("counts_per_N", Range::positive());
     out.sensor.counts_per_Nm = s.number("counts_per_Nm", Range::positive());
     out.sensor.stale_after_periods = static_cast<int>(s.integer("stale_after_periods", Range::closed(0, 1000)));
+    if (s.has("disorder_limit"))
+      out.sensor.disorder_limit = static_cast<int>(s.integer("disorder_limit", Range::closed(0, io::kFtMaxDisorderLimit)));
+    if (s.has("disorder_window_periods"))
+      out.sensor.disorder_window_periods =
+          static_cast<int>(s.integer("disorder_window_periods", Range::closed(1, io::kFtMaxDisorderWindow)));
     s.finish();
     try {
       io::validate(out.sensor);

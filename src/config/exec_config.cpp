@@ -1,5 +1,7 @@
 #include "dockhil/config/exec_config.h"
 
+#include <sstream>
+
 #include "dockhil/config/yaml_reader.h"
 
 namespace dockhil::config {
@@ -27,6 +29,7 @@ ExecConfig readExecConfig(Reader e) {
     if (p.torque_warn_Nm > p.torque_stop_Nm) s.fail("torque_warn_Nm", "expected torque_warn_Nm <= torque_stop_Nm");
     p.leg_velocity_mps = s.number("leg_velocity_mps", Range::nonNegative());
     p.leg_accel_mps2 = s.number("leg_accel_mps2", Range::positive());
+    p.leg_jerk_mps3 = s.numberOr("leg_jerk_mps3", p.leg_jerk_mps3, Range::positive());
     p.stroke_margin_m = s.number("stroke_margin_m", Range::nonNegative());
     p.energy_growth_rel = s.number("energy_growth_rel", Range::positive());
     p.energy_floor_J = s.number("energy_floor_J", Range::positive());
@@ -63,6 +66,12 @@ ExecConfig readExecConfig(Reader e) {
   out.tare_s = e.number("tare_s", Range::positive());
   out.tare_min_samples = static_cast<int>(e.integer("tare_min_samples", Range::closed(1, 1000000)));
   out.run_s = e.number("run_s", Range::nonNegative());
+  if (out.run_s > kMaxRunS) {
+    std::ostringstream what;
+    what << "expected a number [0, " << kMaxRunS << "] s (0: scenario.duration_s; the daemon keeps the run's "
+         << "signals in memory, 2 values per tick), got " << out.run_s;
+    e.fail("run_s", what.str());
+  }
   out.exit_when_done = e.boolean("exit_when_done");
   out.summary_file = e.string("summary_file");
   e.finish();

@@ -1,6 +1,7 @@
 #include "dockhil/config/yaml_reader.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -51,6 +52,10 @@ std::string Range::describe() const {
 Document loadDocument(const std::string& path, const std::vector<std::string>& overrides) {
   Document doc;
   doc.file = path;
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(path + ": is a directory, expected a configuration file (YAML)");
+  }
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open the configuration file");
   try {

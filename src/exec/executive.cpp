@@ -51,6 +51,7 @@ FaultCause causeOf(rig::RigFaultKind k) {
     case rig::RigFaultKind::kSensorStale: return FaultCause::kSensorStale;
     case rig::RigFaultKind::kSensorSaturated: return FaultCause::kSensorSaturated;
     case rig::RigFaultKind::kClock: return FaultCause::kBus;
+    case rig::RigFaultKind::kSensorDisorder: return FaultCause::kSensorDisorder;
     case rig::RigFaultKind::kNone: break;
   }
   return FaultCause::kNone;

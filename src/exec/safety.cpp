@@ -25,6 +25,8 @@ const char* toString(FaultCause cause) {
     case FaultCause::kOverrun: return "overrun";
     case FaultCause::kOperator: return "operator_stop";
     case FaultCause::kDynamics: return "dynamics";
+    case FaultCause::kSensorDisorder: return "sensor_disorder";
+    case FaultCause::kLegJerk: return "leg_jerk";
   }
   return "unknown";
 }
@@ -101,17 +103,21 @@ bool SafetyMonitor::checkWrench(double t_s, const model::Wrench& w, Warning& war
   }
   const bool over_f = f_norm > cfg_.force_warn_N;
   const bool over_t = t_norm > cfg_.torque_warn_Nm;
+  // One warning per tick: a torque crossing in the same tick as a force crossing is reported on
+  // the next tick (it stays pending while the torque is above its level).
   if (over_f && !warned_force_) {
     warning.raised = true;
     std::snprintf(warning.text, sizeof warning.text, "force_warning: |F| = %.1f N above %.1f N (t = %.3f s)", f_norm,
                   cfg_.force_warn_N, t_s);
+    warned_force_ = true;
   } else if (over_t && !warned_torque_) {
     warning.raised = true;
     std::snprintf(warning.text, sizeof warning.text, "torque_warning: |T| = %.2f N m above %.2f N m (t = %.3f s)",
                   t_norm, cfg_.torque_warn_Nm, t_s);
+    warned_torque_ = true;
   }
-  warned_force_ = over_f;
-  warned_torque_ = over_t;
+  if (!over_f) warned_force_ = false;
+  if (!over_t) warned_torque_ = false;
   return true;
 }
 
@@ -137,20 +143,33 @@ bool SafetyMonitor::checkTargets(double t_s, const model::LegVector& x, bool che
         return false;
       }
     }
-    if (prev_count_ >= 2 && check_accel) {
-      for (int i = 0; i < model::kNumLegs; ++i) {
-        const double acc = (rate[i] - prev_rate_[i]) / period_s_;
-        if (std::abs(acc) > cfg_.leg_accel_mps2) {
-          raise(FaultCause::kLegAcceleration, t_s, i, acc, cfg_.leg_accel_mps2,
-                "leg_acceleration: leg %d at %.3f m/s^2 beyond %.3f m/s^2", i + 1, acc, cfg_.leg_accel_mps2);
-          return false;
+    if (prev_count_ >= 2) {
+      const model::LegVector accel = (rate - prev_rate_) / period_s_;
+      if (check_accel) {
+        for (int i = 0; i < model::kNumLegs; ++i) {
+          if (std::abs(accel[i]) > cfg_.leg_accel_mps2) {
+            raise(FaultCause::kLegAcceleration, t_s, i, accel[i], cfg_.leg_accel_mps2,
+                  "leg_acceleration: leg %d at %.3f m/s^2 beyond %.3f m/s^2", i + 1, accel[i], cfg_.leg_accel_mps2);
+            return false;
+          }
         }
       }
+      if (prev_count_ >= 3 && check_accel) {
+        for (int i = 0; i < model::kNumLegs; ++i) {
+          const double jerk = (accel[i] - prev_accel_[i]) / period_s_;
+          if (std::abs(jerk) > cfg_.leg_jerk_mps3) {
+            raise(FaultCause::kLegJerk, t_s, i, jerk, cfg_.leg_jerk_mps3, "leg_jerk: leg %d at %.1f m/s^3 beyond %.1f m/s^3",
+                  i + 1, jerk, cfg_.leg_jerk_mps3);
+            return false;
+          }
+        }
+      }
+      prev_accel_ = accel;
     }
     prev_rate_ = rate;
   }
   prev_ = x;
-  prev_count_ = std::min(prev_count_ + 1, 2);
+  prev_count_ = std::min(prev_count_ + 1, 3);
   return true;
 }
 

@@ -277,6 +277,17 @@ const rig::RigInput& CanRig::read(double t_s) {
       f.limit = options_.boot_timeout_s;
       std::snprintf(f.text, sizeof f.text, "drive: drives not operational %.2f s after the boot started (phase %s)",
                     options_.boot_timeout_s, io::toString(master_.phase()));
+    } else if (streaming_ && sensor_.disorder().latched) {
+      // Before staleness: refused samples leave the reading stale too, but the cause is the order.
+      const io::FtDisorder& d = sensor_.disorder();
+      f.kind = rig::RigFaultKind::kSensorDisorder;
+      f.value = d.refused;
+      f.limit = can_.sensor.disorder_limit;
+      std::snprintf(f.text, sizeof f.text,
+                    "sensor_disorder: %u late or duplicate F/T samples within %u periods (limit %d in %d), "
+                    "%s counter %u after the newest %u",
+                    d.refused, d.within_ticks + 1, can_.sensor.disorder_limit, can_.sensor.disorder_window_periods,
+                    d.late ? "late" : "duplicate", static_cast<unsigned>(d.counter), static_cast<unsigned>(d.newest));
     } else if (sensor_fault.active()) {
       f = sensor_fault;
     }

@@ -75,6 +75,12 @@ void validate(const FtProtocolConfig& c) {
   if (c.saturation_counts < 1 || c.saturation_counts > 32768) {
     throw FtConfigError("ft sensor: saturation_counts must be in 1..32768");
   }
+  if (c.disorder_limit < 0 || c.disorder_limit > kFtMaxDisorderLimit) {
+    throw FtConfigError("ft sensor: disorder_limit must be in 0.." + std::to_string(kFtMaxDisorderLimit));
+  }
+  if (c.disorder_window_periods < 1 || c.disorder_window_periods > kFtMaxDisorderWindow) {
+    throw FtConfigError("ft sensor: disorder_window_periods must be in 1.." + std::to_string(kFtMaxDisorderWindow));
+  }
 }
 
 void encodeSample(const model::FtSample& sample, const FtProtocolConfig& config, CanFrame out[2]) {
@@ -165,12 +171,14 @@ void FtSensorDriver::complete(const CanFrame& frame_b) {
   have_pending_ = false;
   const std::uint8_t counter = pending_counter_;
   if (have_last_counter_) {
-    const auto delta = static_cast<std::uint8_t>(counter - reading_.counter);  // mod 256: 255 → 0 is +1
-    if (delta == 0) {
-      ++stats_.counter_mismatches;  // a repeat of the last sample
+    // Ahead by 1..127 (mod 256, so 255 -> 0 is +1) is new; 0 repeats the newest; 128..255 is an
+    // older sample arriving late. Neither of the last two may replace the newest.
+    const auto ahead = static_cast<std::uint8_t>(counter - reading_.counter);
+    if (ahead == 0 || ahead >= 128) {
+      refuse(counter, ahead != 0);
       return;
     }
-    stats_.missed_samples += static_cast<std::uint64_t>(delta - 1);
+    stats_.missed_samples += static_cast<std::uint64_t>(ahead - 1);
   }
   have_last_counter_ = true;
 
@@ -198,16 +206,33 @@ void FtSensorDriver::complete(const CanFrame& frame_b) {
   reading_.age_ticks = 0;
   reading_.timestamp_ns = frame_b.timestamp_ns;
   ++stats_.samples;
+}
 
-  if (tare_remaining_ > 0) {
-    tare_sum_ += calibrated_;
-    if (--tare_remaining_ == 0) {
-      bias_ = model::Wrench::fromVector(tare_sum_ / static_cast<double>(tare_total_));
-    }
+void FtSensorDriver::refuse(std::uint8_t counter, bool late) {
+  if (late) {
+    ++stats_.late_samples;
+  } else {
+    ++stats_.duplicate_samples;
   }
+  // The ring holds the tick stamps of the last limit + 1 refusals; when it is full, its oldest
+  // entry is the one about to be overwritten.
+  const int size = config_.disorder_limit + 1;
+  refused_at_[static_cast<std::size_t>(refused_head_)] = ticks_;
+  refused_head_ = (refused_head_ + 1) % size;
+  if (refused_count_ < size) ++refused_count_;
+  if (disorder_.latched || refused_count_ < size) return;
+  const std::uint64_t span = ticks_ - refused_at_[static_cast<std::size_t>(refused_head_)];
+  if (span >= static_cast<std::uint64_t>(config_.disorder_window_periods)) return;
+  disorder_.latched = true;
+  disorder_.refused = static_cast<std::uint32_t>(size);
+  disorder_.within_ticks = static_cast<std::uint32_t>(span);
+  disorder_.counter = counter;
+  disorder_.newest = reading_.counter;
+  disorder_.late = late;
 }
 
 void FtSensorDriver::tick() {
+  ++ticks_;
   reading_.fresh = false;
   if (reading_.age_ticks < std::numeric_limits<std::uint32_t>::max()) ++reading_.age_ticks;
   reading_.stale = !reading_.valid || reading_.age_ticks > static_cast<std::uint32_t>(config_.stale_after_periods);
@@ -215,19 +240,8 @@ void FtSensorDriver::tick() {
 
 FtReading FtSensorDriver::latest() const {
   FtReading r = reading_;
-  r.wrench_in_S = reading_.valid ? model::Wrench::fromVector(calibrated_ - bias_.asVector()) : model::Wrench{};
+  r.wrench_in_S = reading_.valid ? model::Wrench::fromVector(calibrated_) : model::Wrench{};
   return r;
-}
-
-void FtSensorDriver::tare(int n_samples) {
-  tare_total_ = n_samples < 1 ? 1 : n_samples;
-  tare_remaining_ = tare_total_;
-  tare_sum_.setZero();
-}
-
-void FtSensorDriver::setBias(const model::Wrench& bias) {
-  bias_ = bias;
-  tare_remaining_ = 0;
 }
 
 void FtSensorDriver::reset() {
@@ -235,6 +249,9 @@ void FtSensorDriver::reset() {
   have_last_counter_ = false;
   reading_ = FtReading{};
   calibrated_.setZero();
+  refused_head_ = 0;
+  refused_count_ = 0;
+  disorder_ = FtDisorder{};
 }
 
 }  // namespace dockhil::io

@@ -23,6 +23,7 @@ const char* toString(RigFaultKind kind) noexcept {
     case RigFaultKind::kSensorStale: return "sensor_stale";
     case RigFaultKind::kSensorSaturated: return "sensor_saturated";
     case RigFaultKind::kClock: return "clock";
+    case RigFaultKind::kSensorDisorder: return "sensor_disorder";
   }
   return "unknown";
 }

@@ -25,6 +25,12 @@ expect 2 "has no key 'contact.stiff'" -- validate --set contact.stiff=3
 expect 2 "contact.stiffness_N_per_m: expected a number > 0, got -5" -- validate --set contact.stiffness_N_per_m=-5
 expect 2 "cannot open the configuration file" -- validate --config /nonexistent.yaml
 expect 2 "expected one of \{none, lead, predict, lead\+predict\}" -- validate --set compensation.mode=smith
+expect 2 "configuration error: .*/: is a directory, expected a configuration file" -- validate --config "$(dirname "$bin")/"
+expect 2 "cannot write --json file '/missing/dir/x': No such file or directory" -- validate --json /missing/dir/x
+expect 2 "executive.run_s: expected a number \[0, 3600\] s" -- validate --set executive.run_s=1e12
+expect 2 "can.heartbeat.drive_consumer_ms: 0 switches off.*can.heartbeat.allow_no_consumer: true" -- \
+  validate --set can.heartbeat.drive_consumer_ms=0
+expect 0 "result +PASS" -- validate --set can.heartbeat.allow_no_consumer=true --set can.heartbeat.drive_consumer_ms=0
 expect 1 "result +FAIL" -- validate --set compensation.mode=none
 expect 0 "result +PASS" -- validate
 expect 0 "Usage: dockhil" -- --help

@@ -15,6 +15,8 @@ dockhil_add_test(NAME test_records SOURCES test_records.cpp LIBS dockhil::record
 dockhil_add_test(NAME test_telemetry SOURCES test_telemetry.cpp LIBS dockhil::telemetry LABELS unit)
 dockhil_add_test(NAME test_command_auth SOURCES test_command_auth.cpp LIBS dockhil::command_auth LABELS unit)
 dockhil_add_test(NAME test_executive SOURCES test_executive.cpp LIBS dockhil::exec dockhil::hil dockhil::vrig dockhil::validation LABELS integration)
+# The safety monitor against hand-computed references, and its faults through the CAN rig.
+dockhil_add_test(NAME test_safety SOURCES test_safety.cpp LIBS dockhil::exec dockhil::hil dockhil::vrig LABELS unit)
 dockhil_add_test(NAME test_loop_runner SOURCES test_loop_runner.cpp LIBS dockhil::exec dockhil::validation dockhil::vrig LABELS unit)
 
 # The model includes only model headers; io only io headers and model/types.h.

@@ -493,6 +493,47 @@ TEST(Cia402Rig, StatuswordFaultWithoutEmcy) {
   EXPECT_TRUE(contains(f.describe(), "drive 1 (node 0x11): drive reports a fault")) << f.describe();
 }
 
+// A running drive that leaves Operation Enabled without its fault bit (a quick stop or a lost
+// enable from something other than the master) no longer follows the targets: the master latches
+// kDriveState. Hand-made TPDO1 frames stand in for drive 3, whose own frames are held back.
+TEST(Cia402Rig, LeavingOperationEnabledWithoutAFaultBitLatchesDriveState) {
+  struct Case {
+    std::uint16_t statusword;
+    const char* state;
+  };
+  for (const Case c : {Case{0x0007, "quick stop active"}, Case{0x0023, "switched on"}}) {
+    SCOPED_TRACE(c.state);
+    Rig rig;
+    ASSERT_TRUE(rig.boot());
+    const LegVector hold = rig.master->actualLengths();
+    for (int n = 0; n < 5; ++n) rig.tick(&hold);
+    const std::int32_t pos = rig.master->feedback(2).position_counts;
+    rig.drive(2).goSilent(true);
+    // Operation Enabled with more bits set (voltage, remote, target reached, bit 12) is still
+    // Operation Enabled.
+    rig.buses[0]->inject(encodeTpdo1(0x13, Tpdo1{0x1637, pos}));
+    rig.tick(&hold);
+    ASSERT_FALSE(rig.master->faulted()) << rig.master->fault().describe();
+    ASSERT_TRUE(rig.master->operational());
+    rig.buses[0]->inject(encodeTpdo1(0x13, Tpdo1{c.statusword, pos}));
+    rig.tick(&hold);
+    ASSERT_TRUE(rig.master->faulted());
+    const MasterFault& f = rig.master->fault();
+    EXPECT_EQ(f.kind, MasterFaultKind::kDriveState) << f.describe();
+    EXPECT_EQ(f.drive, 2);
+    EXPECT_EQ(f.node, 0x13);
+    EXPECT_EQ(f.statusword, c.statusword);
+    EXPECT_EQ(f.statusword & kSwFault, 0);
+    EXPECT_TRUE(contains(f.describe(), std::string("drive 3 (node 0x13): drive left 'operation enabled': state '") +
+                                           c.state + "'"))
+        << f.describe();
+    // The master quick-stops the others and sends no more targets.
+    rig.tick(&hold);
+    EXPECT_FALSE(rig.wrote);
+    EXPECT_EQ(rig.drive(0).state(), Cia402State::kQuickStopActive);
+  }
+}
+
 TEST(Cia402Rig, QuickStopHoldsAndFaultResetReenables) {
   Rig rig;
   ASSERT_TRUE(rig.boot());

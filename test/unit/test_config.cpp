@@ -203,6 +203,84 @@ TEST(RigConfig, CanSectionErrorsNameTheKey) {
             std::string::npos);
 }
 
+std::string withoutLine(const std::string& text, const std::string& line_start) {
+  const auto at = text.find(line_start);
+  EXPECT_NE(at, std::string::npos) << "test setup: '" << line_start << "' not in the reference config";
+  if (at == std::string::npos) return text;
+  return text.substr(0, at) + text.substr(text.find('\n', at) + 1);
+}
+
+TEST(RigConfig, RunTimeIsBoundedBecauseItSizesTheDaemonsBuffers) {
+  EXPECT_EQ(kMaxRunS, 3600.0);
+  EXPECT_DOUBLE_EQ(loadRigConfig(kRef, {"executive.run_s=3600"}).executive.run_s, 3600.0);
+  const std::string err = errorOf(kRef, {"executive.run_s=1e12"});
+  EXPECT_NE(err.find("--set executive.run_s: expected a number [0, 3600] s"), std::string::npos) << err;
+  EXPECT_NE(err.find("got 1e+12"), std::string::npos) << err;
+  const std::string text = replaceOnce(readFile(kRef), "  run_s: 0.0", "  run_s: 3600.5");
+  const std::string err2 = errorOf(writeVariant("run_s.yaml", text));
+  EXPECT_NE(err2.find(":" + std::to_string(lineOf(text, "run_s: 3600.5")) + ":"), std::string::npos) << err2;
+  EXPECT_NE(err2.find("executive.run_s: expected a number [0, 3600] s"), std::string::npos) << err2;
+}
+
+TEST(RigConfig, NoHeartbeatConsumerOnTheDrivesNeedsAnExplicitKey) {
+  EXPECT_EQ(loadRigConfig(kRef).can.master.drive_consumer_ms, 150);
+  const std::string err = errorOf(kRef, {"can.heartbeat.drive_consumer_ms=0"});
+  EXPECT_NE(err.find("--set can.heartbeat.drive_consumer_ms: 0 switches off the drives' own stop"), std::string::npos)
+      << err;
+  EXPECT_NE(err.find("can.heartbeat.allow_no_consumer: true"), std::string::npos) << err;
+  // --set both (the reference file names the key with false).
+  const RigConfig set = loadRigConfig(kRef, {"can.heartbeat.allow_no_consumer=true", "can.heartbeat.drive_consumer_ms=0"});
+  EXPECT_EQ(set.can.master.drive_consumer_ms, 0);
+  // Allowing it does not force it: a consumer time is still used as given.
+  EXPECT_EQ(loadRigConfig(kRef, {"can.heartbeat.allow_no_consumer=true"}).can.master.drive_consumer_ms, 150);
+  // Optional, false by default: a file without the key refuses 0 too, at the line of the 0.
+  const std::string text = withoutLine(readFile(kRef), "    allow_no_consumer:");
+  const std::string consumer = "    drive_consumer_ms: 150";
+  const std::string refused = replaceOnce(text, consumer, "    drive_consumer_ms: 0");
+  const std::string err2 = errorOf(writeVariant("noconsumer_refused.yaml", refused));
+  EXPECT_NE(err2.find(":" + std::to_string(lineOf(refused, "drive_consumer_ms: 0")) + ":"), std::string::npos) << err2;
+  EXPECT_NE(err2.find("can.heartbeat.drive_consumer_ms: 0 switches off"), std::string::npos) << err2;
+  EXPECT_EQ(loadRigConfig(writeVariant("noallow.yaml", text)).can.master.drive_consumer_ms, 150);
+  const std::string err3 = errorOf(kRef, {"can.heartbeat.allow_no_consumer=sometimes"});
+  EXPECT_NE(err3.find("can.heartbeat.allow_no_consumer: expected true or false"), std::string::npos) << err3;
+}
+
+TEST(RigConfig, SensorDisorderKeysAreOptionalWithDefaultsAndChecked) {
+  const RigConfig ref = loadRigConfig(kRef);
+  EXPECT_EQ(ref.can.sensor.disorder_limit, 4);
+  EXPECT_EQ(ref.can.sensor.disorder_window_periods, 1000);
+  const RigConfig set = loadRigConfig(kRef, {"can.sensor.disorder_limit=0", "can.sensor.disorder_window_periods=50"});
+  EXPECT_EQ(set.can.sensor.disorder_limit, 0);
+  EXPECT_EQ(set.can.sensor.disorder_window_periods, 50);
+  const std::string without =
+      withoutLine(withoutLine(readFile(kRef), "    disorder_limit:"), "    disorder_window_periods:");
+  const RigConfig def = loadRigConfig(writeVariant("nodisorder.yaml", without));
+  EXPECT_EQ(def.can.sensor.disorder_limit, io::FtProtocolConfig{}.disorder_limit);
+  EXPECT_EQ(def.can.sensor.disorder_window_periods, io::FtProtocolConfig{}.disorder_window_periods);
+  const std::string err = errorOf(kRef, {"can.sensor.disorder_limit=65"});
+  EXPECT_NE(err.find("can.sensor.disorder_limit: expected an integer [0, 64], got 65"), std::string::npos) << err;
+  const std::string err2 = errorOf(kRef, {"can.sensor.disorder_window_periods=0"});
+  EXPECT_NE(err2.find("can.sensor.disorder_window_periods: expected an integer [1, 1000000], got 0"), std::string::npos)
+      << err2;
+}
+
+TEST(RigConfig, LegJerkLimitIsOptionalWithTheMeasuredDefault) {
+  EXPECT_DOUBLE_EQ(loadRigConfig(kRef).executive.safety.leg_jerk_mps3, 3.5e4);
+  const RigConfig def = loadRigConfig(writeVariant("nojerk.yaml", withoutLine(readFile(kRef), "    leg_jerk_mps3:")));
+  EXPECT_DOUBLE_EQ(def.executive.safety.leg_jerk_mps3, SafetyConfig{}.leg_jerk_mps3);
+  EXPECT_DOUBLE_EQ(loadRigConfig(kRef, {"executive.safety.leg_jerk_mps3=1e4"}).executive.safety.leg_jerk_mps3, 1e4);
+  const std::string err = errorOf(kRef, {"executive.safety.leg_jerk_mps3=0"});
+  EXPECT_NE(err.find("executive.safety.leg_jerk_mps3: expected a number > 0, got 0"), std::string::npos) << err;
+}
+
+TEST(RigConfig, ADirectoryIsNotAConfigurationFile) {
+  const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_config_dir";
+  std::filesystem::create_directories(dir);
+  const std::string err = errorOf(dir.string());
+  EXPECT_NE(err.find(dir.string() + ": is a directory, expected a configuration file (YAML)"), std::string::npos)
+      << err;
+}
+
 TEST(RigConfig, InitialStatesReproduceTheScenarioRelativeState) {
   RigConfig c = loadRigConfig(kRef, {"scenario.initial_twist_in_A.angular_radps=[0.01, -0.02, 0.03]",
                                      "scenario.initial_P_in_A.rpy_rad=[0.05, 0.0, -0.1]"});

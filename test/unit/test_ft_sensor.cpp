@@ -1,6 +1,8 @@
 // F/T sensor protocol: byte-exact frames written by hand from the format documented in
-// include/dockhil/io/ft_sensor.h, the encoder → memory bus → driver round trip, calibration, tare,
-// staleness, saturation and the handling of malformed or missing frames.
+// include/dockhil/io/ft_sensor.h, the encoder → memory bus → driver round trip, calibration,
+// staleness, saturation, the handling of malformed or missing frames, and the sample order: only a
+// counter ahead of the newest is accepted, duplicates and late samples are refused and counted,
+// persistent disorder latches a fault.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -164,6 +166,16 @@ TEST(FtProtocol, InvalidConfigsAreRefused) {
   c = {};
   c.stale_after_periods = -1;
   EXPECT_THROW(validate(c), FtConfigError);
+  c = {};
+  c.disorder_limit = -1;
+  EXPECT_THROW(validate(c), FtConfigError);
+  c.disorder_limit = kFtMaxDisorderLimit + 1;
+  EXPECT_THROW(validate(c), FtConfigError);
+  c.disorder_limit = kFtMaxDisorderLimit;
+  EXPECT_NO_THROW(validate(c));
+  c = {};
+  c.disorder_window_periods = 0;
+  EXPECT_THROW(validate(c), FtConfigError);
   EXPECT_NO_THROW(validate(FtProtocolConfig{}));
 }
 
@@ -241,45 +253,6 @@ TEST(FtCalibration, EncoderAppliesTheInverseSoTheDriverRecoversTheWrench) {
   EXPECT_TRUE(d.onFrame(out[1]));
   EXPECT_NEAR((d.latest().wrench_in_S.force_N - f).norm(), 0.0, 1e-9);
   EXPECT_NEAR((d.latest().wrench_in_S.torque_Nm - t).norm(), 0.0, 1e-9);
-}
-
-// ---- bias ---------------------------------------------------------------------------------------
-
-TEST(FtBias, TareAveragesTheNextSamples) {
-  FtSensorDriver d;
-  feed(d, rawPair({500, 0, 0, 0, 0, 0}, 0));  // before taring: 10 N
-  d.tare(4);
-  EXPECT_TRUE(d.taring());
-  // Four samples: Fx 100, 102, 98, 100 counts (2.00 N mean); Tz 2000 counts (1 N·m).
-  const std::int16_t fx[] = {100, 102, 98, 100};
-  for (std::uint8_t k = 0; k < 4; ++k) {
-    feed(d, rawPair({fx[k], 0, -500, 0, 0, 2000}, static_cast<std::uint8_t>(k + 1)));
-    EXPECT_EQ(d.taring(), k < 3);
-  }
-  EXPECT_NEAR(d.bias().force_N.x(), 2.0, 1e-12);
-  EXPECT_NEAR(d.bias().force_N.z(), -10.0, 1e-12);
-  EXPECT_NEAR(d.bias().torque_Nm.z(), 1.0, 1e-12);
-  // The last tare sample now reads as zero (Fx 100 counts = 2 N − 2 N).
-  EXPECT_NEAR(d.latest().wrench_in_S.asVector().norm(), 0.0, 1e-12);
-  feed(d, rawPair({150, 0, -500, 0, 0, 2000}, 5));  // 3 N − 2 N bias
-  EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 1.0, 1e-12);
-  EXPECT_NEAR(d.latest().wrench_in_S.force_N.z(), 0.0, 1e-12);
-}
-
-TEST(FtBias, SetBiasSubtractsAfterCalibrationAndCancelsATare) {
-  FtProtocolConfig cfg;
-  cfg.calibration = testCalibration();
-  FtSensorDriver d(cfg);
-  d.tare(10);
-  Wrench b;
-  b.force_N = Vec3(0.9, 0.0, 0.4);
-  d.setBias(b);
-  EXPECT_FALSE(d.taring());
-  feed(d, rawPair({100, -50, 1000, 200, 0, -4000}, 1));
-  EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 1.0, 1e-12);   // 1.9 − 0.9
-  EXPECT_NEAR(d.latest().wrench_in_S.force_N.z(), 20.0, 1e-12);  // 20.4 − 0.4
-  d.setBias(Wrench{});
-  EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 1.9, 1e-12);
 }
 
 // ---- freshness ----------------------------------------------------------------------------------
@@ -400,9 +373,10 @@ TEST(FtRobustness, CounterMismatchBetweenAAndB) {
   EXPECT_TRUE(d.latest().valid);
   EXPECT_EQ(d.latest().counter, 5);
   EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 1.0, 1e-12);
-  // A repeated sample (same counter) is ignored.
+  // A repeated sample (same counter) is refused as a duplicate, not as an A/B mismatch.
   feed(d, rawPair({75, 0, 0, 0, 0, 0}, 5));
-  EXPECT_EQ(d.stats().counter_mismatches, 2U);
+  EXPECT_EQ(d.stats().counter_mismatches, 1U);
+  EXPECT_EQ(d.stats().duplicate_samples, 1U);
   EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 1.0, 1e-12);
   EXPECT_EQ(d.stats().samples, 1U);
 }
@@ -432,13 +406,198 @@ TEST(FtRobustness, MissedSamplesFromCounterJumps) {
   EXPECT_EQ(d.stats().missed_samples, 2U);  // 255 → 0 is the u8 wrap-around, not a jump
   feed(d, rawPair({}, 9));
   EXPECT_EQ(d.stats().missed_samples, 9U);  // 2..8
-  feed(d, rawPair({}, 3));                   // 9 → 3 wraps: 10..255, 0..2 missed = 249
-  EXPECT_EQ(d.stats().missed_samples, 9U + 249U);
+  feed(d, rawPair({}, 136));                 // 127 ahead: the largest gap still read as new
+  EXPECT_EQ(d.stats().missed_samples, 9U + 126U);
+  feed(d, rawPair({}, 8));                   // 128 ahead = 128 behind: late, not 127 missed
+  EXPECT_EQ(d.stats().missed_samples, 135U);
+  EXPECT_EQ(d.stats().late_samples, 1U);
+  EXPECT_EQ(d.latest().counter, 136);
   d.reset();  // e.g. the stream was restarted: the next counter starts a new sequence
   EXPECT_FALSE(d.latest().valid);
-  feed(d, rawPair({}, 0));
-  EXPECT_EQ(d.stats().missed_samples, 258U);
+  feed(d, rawPair({}, 0));                   // behind 136, but the first of the new stream
+  EXPECT_EQ(d.stats().missed_samples, 135U);
+  EXPECT_EQ(d.stats().late_samples, 1U);
+  EXPECT_EQ(d.latest().counter, 0);
   EXPECT_EQ(d.stats().samples, 9U);
+}
+
+// ---- sample order --------------------------------------------------------------------------------
+// The rule (ft_sensor.h, "Order"): d = (counter - newest) mod 256; 1..127 new with d - 1 missed,
+// 0 duplicate, 128..255 late. Refused samples never replace the newest.
+
+// The audit's case: #10, #11, then #10 arrives late.
+TEST(FtOrder, ALateSampleIsRefusedAndTheNewestStays) {
+  FtSensorDriver d;
+  feed(d, rawPair({500, 0, 0, 0, 0, 0}, 10));  // Fx 10 N
+  feed(d, rawPair({550, 0, 0, 0, 0, 0}, 11));  // Fx 11 N
+  d.tick();
+  feed(d, rawPair({500, 0, 0, 0, 0, 0}, 10));  // #10 again, after #11
+  const FtReading r = d.latest();
+  EXPECT_EQ(r.counter, 11);
+  EXPECT_EQ(r.raw[0], 550);
+  EXPECT_NEAR(r.wrench_in_S.force_N.x(), 11.0, 1e-12);
+  EXPECT_FALSE(r.fresh);  // nothing new arrived since the tick
+  EXPECT_EQ(r.age_ticks, 1U);
+  EXPECT_EQ(d.stats().samples, 2U);
+  EXPECT_EQ(d.stats().missed_samples, 0U);
+  EXPECT_EQ(d.stats().late_samples, 1U);
+  EXPECT_EQ(d.stats().duplicate_samples, 0U);
+  EXPECT_FALSE(d.disorder().latched);  // one is tolerated (default limit 4)
+  // The stream goes on at #12 without a gap.
+  feed(d, rawPair({600, 0, 0, 0, 0, 0}, 12));
+  EXPECT_EQ(d.latest().counter, 12);
+  EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 12.0, 1e-12);
+  EXPECT_TRUE(d.latest().fresh);
+  EXPECT_EQ(d.stats().missed_samples, 0U);
+  EXPECT_EQ(d.stats().samples, 3U);
+}
+
+TEST(FtOrder, DuplicatesAreRefusedAndCountedApartFromLateSamples) {
+  FtSensorDriver d;
+  feed(d, rawPair({100, 0, 0, 0, 0, 0}, 200));  // Fx 2 N
+  d.tick();
+  // The same counter with other values (a replayed or forged copy), twice.
+  feed(d, rawPair({9999, 0, 0, 0, 0, 0}, 200));
+  feed(d, rawPair({9999, 0, 0, 0, 0, 0}, 200));
+  EXPECT_EQ(d.stats().duplicate_samples, 2U);
+  EXPECT_EQ(d.stats().late_samples, 0U);
+  EXPECT_EQ(d.stats().counter_mismatches, 0U);
+  EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 2.0, 1e-12);
+  EXPECT_FALSE(d.latest().fresh);
+  // The window's edges, behind 200: 199 (1 behind) and 72 (128 ahead = 128 behind) are late ...
+  feed(d, rawPair({1, 0, 0, 0, 0, 0}, 199));
+  feed(d, rawPair({1, 0, 0, 0, 0, 0}, 72));
+  EXPECT_EQ(d.stats().late_samples, 2U);
+  EXPECT_EQ(d.stats().duplicate_samples, 2U);
+  EXPECT_EQ(d.latest().counter, 200);
+  EXPECT_EQ(d.stats().samples, 1U);
+  // ... and 71 (127 ahead, across the wrap) is new, with 126 samples missed.
+  feed(d, rawPair({300, 0, 0, 0, 0, 0}, 71));
+  EXPECT_EQ(d.latest().counter, 71);
+  EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 6.0, 1e-12);
+  EXPECT_EQ(d.stats().missed_samples, 126U);
+  EXPECT_EQ(d.stats().samples, 2U);
+}
+
+TEST(FtOrder, AGapOfThreeCountsThreeMissedSamples) {
+  FtSensorDriver d;
+  feed(d, rawPair({50, 0, 0, 0, 0, 0}, 40));
+  feed(d, rawPair({200, 0, 0, 0, 0, 0}, 44));  // 41, 42, 43 lost
+  EXPECT_EQ(d.stats().missed_samples, 3U);
+  EXPECT_EQ(d.stats().samples, 2U);
+  EXPECT_EQ(d.stats().late_samples, 0U);
+  EXPECT_EQ(d.stats().duplicate_samples, 0U);
+  EXPECT_EQ(d.latest().counter, 44);
+  EXPECT_NEAR(d.latest().wrench_in_S.force_N.x(), 4.0, 1e-12);
+}
+
+TEST(FtOrder, TheCounterWrapsInOrder) {
+  FtSensorDriver d;
+  const std::uint8_t order[] = {254, 255, 0, 1};
+  for (std::size_t k = 0; k < 4; ++k) {
+    const auto fx = static_cast<std::int16_t>(100 * (k + 1));
+    feed(d, rawPair({fx, 0, 0, 0, 0, 0}, order[k]));
+    EXPECT_EQ(d.latest().counter, order[k]);
+    EXPECT_EQ(d.latest().raw[0], fx) << "sample " << k;
+    EXPECT_TRUE(d.latest().fresh);
+    d.tick();
+  }
+  EXPECT_EQ(d.stats().samples, 4U);
+  EXPECT_EQ(d.stats().missed_samples, 0U);
+  EXPECT_EQ(d.stats().late_samples, 0U);
+  EXPECT_EQ(d.stats().duplicate_samples, 0U);
+  // 255 after 1 is behind across the wrap: late.
+  feed(d, rawPair({1, 0, 0, 0, 0, 0}, 255));
+  EXPECT_EQ(d.stats().late_samples, 1U);
+  EXPECT_EQ(d.latest().counter, 1);
+  EXPECT_EQ(d.latest().raw[0], 400);
+}
+
+// More than disorder_limit refused samples within disorder_window_periods ticks latch the fault.
+TEST(FtOrder, PersistentDisorderLatchesAFaultUntilReset) {
+  FtProtocolConfig cfg;
+  cfg.disorder_limit = 3;
+  cfg.disorder_window_periods = 10;
+  // A healthy stream (one sample per tick) with a replay of the previous sample every `every`
+  // ticks (the first at tick `every`). Returns the tick at which the fault latched (-1: not
+  // within 100 ticks).
+  auto run = [&](int every, FtSensorDriver& d) {
+    std::uint8_t c = 0;
+    for (int t = 0; t < 100; ++t) {
+      feed(d, rawPair({static_cast<std::int16_t>(c), 0, 0, 0, 0, 0}, c));
+      if (t % every == 0 && t > 0) {
+        feed(d, rawPair({0, 0, 0, 0, 0, 0}, static_cast<std::uint8_t>(c - 1)));
+        if (d.disorder().latched) return t;
+      }
+      ++c;
+      d.tick();
+    }
+    return -1;
+  };
+  {
+    // Every 4th tick: four refusals span 12 ticks, never 4 within 10.
+    FtSensorDriver d(cfg);
+    EXPECT_EQ(run(4, d), -1);
+    EXPECT_EQ(d.stats().late_samples, 24U);
+    EXPECT_FALSE(d.disorder().latched);
+  }
+  {
+    // "Within the window" means fewer ticks apart than the window: a window of 9 lets them pass.
+    FtProtocolConfig narrow = cfg;
+    narrow.disorder_window_periods = 9;
+    FtSensorDriver d(narrow);
+    EXPECT_EQ(run(3, d), -1);
+  }
+  FtSensorDriver d(cfg);
+  // Every 3rd tick: the refusals at ticks 3, 6, 9 and 12 lie within 10 ticks (12 - 3 = 9).
+  EXPECT_EQ(run(3, d), 12);
+  const FtDisorder& f = d.disorder();
+  EXPECT_TRUE(f.latched);
+  EXPECT_EQ(f.refused, 4U);
+  EXPECT_EQ(f.within_ticks, 9U);
+  EXPECT_TRUE(f.late);
+  EXPECT_EQ(f.newest, 12);
+  EXPECT_EQ(f.counter, 11);
+  EXPECT_EQ(d.stats().late_samples, 4U);
+  EXPECT_EQ(d.latest().counter, 12);  // the in-order samples were all accepted
+  // Latched: in-order samples go on being accepted, the fault stays.
+  for (std::uint8_t c = 13; c < 60; ++c) {
+    d.tick();
+    feed(d, rawPair({}, c));
+  }
+  EXPECT_TRUE(d.disorder().latched);
+  EXPECT_EQ(d.latest().counter, 59);
+  // A stream restart clears it.
+  d.reset();
+  EXPECT_FALSE(d.disorder().latched);
+  feed(d, rawPair({}, 0));
+  EXPECT_TRUE(d.latest().valid);
+  EXPECT_FALSE(d.disorder().latched);
+}
+
+TEST(FtOrder, DuplicatesCountTowardsDisorderAndALimitOfZeroLatchesOnTheFirst) {
+  FtProtocolConfig cfg;
+  cfg.disorder_limit = 0;
+  FtSensorDriver d(cfg);
+  feed(d, rawPair({}, 5));
+  feed(d, rawPair({}, 6));
+  EXPECT_FALSE(d.disorder().latched);
+  feed(d, rawPair({}, 6));
+  EXPECT_TRUE(d.disorder().latched);
+  EXPECT_FALSE(d.disorder().late);
+  EXPECT_EQ(d.disorder().refused, 1U);
+  EXPECT_EQ(d.disorder().within_ticks, 0U);
+  EXPECT_EQ(d.disorder().counter, 6);
+  EXPECT_EQ(d.disorder().newest, 6);
+  // Default limit 4: five duplicates in one tick latch, four do not.
+  FtSensorDriver e;
+  feed(e, rawPair({}, 9));
+  for (int k = 0; k < 4; ++k) feed(e, rawPair({}, 9));
+  EXPECT_FALSE(e.disorder().latched);
+  feed(e, rawPair({}, 9));
+  EXPECT_TRUE(e.disorder().latched);
+  EXPECT_EQ(e.disorder().refused, 5U);
+  EXPECT_EQ(e.stats().duplicate_samples, 5U);
 }
 
 // ---- real-time safety ---------------------------------------------------------------------------
@@ -447,7 +606,6 @@ TEST(FtRealTime, EncodeAndDecodeDoNotAllocate) {
   FtProtocolConfig cfg;
   cfg.calibration = testCalibration();  // exercise the fixed-size solve too
   FtSensorDriver d(cfg);
-  d.tare(100);
   CanFrame out[2];
   double sum = 0.0;
   const long before = g_allocations.load();
@@ -455,12 +613,15 @@ TEST(FtRealTime, EncodeAndDecodeDoNotAllocate) {
     encodeSample(sample({1.0, 2.0, 3.0 + k}, {0.1, 0.2, 0.3}, k), cfg, out);
     d.onFrame(out[0]);
     d.onFrame(out[1]);
+    d.onFrame(out[0]);  // and a duplicate: the refusal path too
+    d.onFrame(out[1]);
     d.tick();
     sum += d.latest().wrench_in_S.force_N.z();
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_GT(sum, 0.0);
-  EXPECT_FALSE(d.taring());
+  EXPECT_EQ(d.stats().samples, 1000U);
+  EXPECT_EQ(d.stats().duplicate_samples, 1000U);
 }
 
 }  // namespace

@@ -25,6 +25,7 @@ struct SafetyConfig {
   double torque_stop_Nm = 40.0;
   double leg_velocity_mps = 0.0;  ///< |dL/dt| of any leg target; 0: the URDF's velocity limit
   double leg_accel_mps2 = 20.0;   ///< |d2L/dt2| of any leg target
+  double leg_jerk_mps3 = 3.5e4;  ///< |d3L/dt3| of any leg target (optional key; docs/safety.md)
   double stroke_margin_m = 0.002; ///< targets kept this far inside the URDF stroke
   double energy_growth_rel = 0.05;  ///< passivity observer: net energy injected into the contact
   double energy_floor_J = 2e-4;     ///< above max(rel x absorbed, floor) is a fault
@@ -66,10 +67,14 @@ struct ExecConfig {
   CommandConfig commands;
   double tare_s = 0.2;           ///< sensor bias averaged over this time at rest
   int tare_min_samples = 50;
-  double run_s = 0.0;            ///< scenario time before the automatic stop (0: scenario.duration_s)
+  double run_s = 0.0;            ///< scenario time before the automatic stop (0: scenario.duration_s), <= kMaxRunS
   bool exit_when_done = true;    ///< leave the loop in done (after stopping) instead of holding
   std::string summary_file;      ///< run summary (JSON) written at the end ("" = none)
 };
+
+/// Upper bound of executive.run_s: the daemon keeps the run's force and velocity signals for the
+/// contact metrics (2 doubles per tick), as scenario.duration_s bounds the validation run's.
+inline constexpr double kMaxRunS = 3600.0;
 
 /// Reads the `executive:` section. Throws ConfigError naming file, line, key and expectation.
 [[nodiscard]] ExecConfig readExecConfig(Reader section);

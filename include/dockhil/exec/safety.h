@@ -3,8 +3,9 @@
 /// The executive's safety monitor: every limit the tick checks, the first violation latched as a
 /// Fault with its cause and values, warnings reported once per crossing. Limits:
 /// - force and torque of the processed wrench (active port frame A), per axis and norm;
-/// - leg targets: stroke (URDF limits minus a margin), velocity and acceleration (finite
-///   differences of consecutive targets, so the limit holds for what the drives are told);
+/// - leg targets: stroke (URDF limits minus a margin), velocity, acceleration and jerk (first,
+///   second and third finite differences of consecutive targets over T, T², T³, so the limit
+///   holds for what the drives are told);
 /// - workspace / singularity of the commanded pose (from the docking model's check);
 /// - non-finite values anywhere in the wrench, the model state or the targets;
 /// - energy growth: a passivity observer integrates the power the measured contact force
@@ -42,6 +43,8 @@ enum class FaultCause : std::uint8_t {
   kOverrun,          ///< overrun streak
   kOperator,         ///< operator quick stop (second signal, or a stop while not running)
   kDynamics,         ///< solver failure
+  kSensorDisorder,   ///< persistent late or duplicate F/T samples (rig::RigFaultKind::kSensorDisorder)
+  kLegJerk,          ///< third difference of consecutive targets / T³ above leg_jerk_mps3
 };
 [[nodiscard]] const char* toString(FaultCause cause);
 
@@ -73,9 +76,10 @@ class SafetyMonitor {
 
   /// Checks the processed wrench; latches kForce/kTorque/kNonFinite. Warning: `warning` set.
   bool checkWrench(double t_s, const model::Wrench& wrench_in_A, Warning& warning);
-  /// Checks leg targets (stroke with margin, velocity, acceleration, finiteness). The
-  /// acceleration check is skipped when `check_accel` is false (the executive's run-in: a
-  /// scenario starting with a relative velocity is a velocity step for the platform).
+  /// Checks leg targets (stroke with margin, velocity, acceleration, jerk, finiteness). The
+  /// acceleration and jerk checks are skipped when `check_accel` is false (the executive's
+  /// run-in: a scenario starting with a relative velocity is a velocity step for the platform);
+  /// the differences are still tracked, so the checks resume on the next call with true.
   bool checkTargets(double t_s, const model::LegVector& targets_m, bool check_accel = true);
   /// Passivity observer step: the wrench on the active mechanism applied over the step and P's
   /// pose in A at the end of the step.
@@ -92,6 +96,7 @@ class SafetyMonitor {
   [[nodiscard]] bool faulted() const { return fault_.active(); }
   [[nodiscard]] double injectedEnergy() const { return work_J_; }
   [[nodiscard]] double absorbedEnergy() const { return absorbed_J_; }
+  /// The largest |F| (norm of all three axes) checkWrench() has seen since construction, N.
   [[nodiscard]] double maxForceNorm() const { return max_force_N_; }
   [[nodiscard]] double legVelocityLimit() const { return v_max_; }
 
@@ -101,7 +106,8 @@ class SafetyMonitor {
   double v_max_;
   double period_s_;
   model::LegVector prev_ = model::LegVector::Zero(), prev_rate_ = model::LegVector::Zero();
-  int prev_count_ = 0;
+  model::LegVector prev_accel_ = model::LegVector::Zero();
+  int prev_count_ = 0;  ///< consecutive targets behind prev_ (saturates at 3)
   bool warned_force_ = false, warned_torque_ = false;
   double work_J_ = 0.0, absorbed_J_ = 0.0, max_force_N_ = 0.0;
   model::Pose prev_P_in_A_;

@@ -28,7 +28,8 @@
 /// Physical values: force N = counts / counts_per_N (default 50, i.e. 0.02 N per count), torque
 /// N·m = counts / counts_per_Nm (default 2000, 0.0005 N·m per count); e.g. Fz = −38.64 N →
 /// −1932 counts → bytes 0xF8 0x74. The six values form raw_scaled = [Fx Fy Fz Tx Ty Tz] in N and
-/// N·m; the reported wrench in the sensor frame S is C · raw_scaled − bias (C = calibration matrix).
+/// N·m; the reported wrench in the sensor frame S is C · raw_scaled (C = calibration matrix; the
+/// bias is removed by the executive's tare, not here).
 ///
 /// Status byte (frame A, byte 7):
 ///
@@ -41,6 +42,22 @@
 /// The sensor owns the id block data_base_id .. data_base_id + 3; ids +2 and +3 are reserved and a
 /// frame on them is counted as malformed. The counter increments by one per sample; a jump means
 /// samples were lost on the bus.
+///
+/// ## Order (the driver)
+///
+/// A complete sample is accepted only when its counter is ahead of the newest accepted one,
+/// d = (counter - newest) mod 256:
+///
+/// | d        | the sample is                    | driver                                          |
+/// |----------|----------------------------------|-------------------------------------------------|
+/// | 1..127   | new                              | accepted; d - 1 samples counted as missed        |
+/// | 0        | a duplicate of the newest        | refused, counted in duplicate_samples            |
+/// | 128..255 | late (older than the newest)     | refused, counted in late_samples                 |
+///
+/// A refused sample never replaces the newest. More than disorder_limit refused samples within
+/// disorder_window_periods ticks latch a disorder fault (FtSensorDriver::disorder()): a second
+/// producer on the sensor's ids, a replay, or a sensor that restarted its counter behind the
+/// driver's back. reset() (a stream restart) clears it.
 
 #include <array>
 #include <cstdint>
@@ -79,7 +96,16 @@ struct FtProtocolConfig {
   model::Mat6 calibration = model::Mat6::Identity();
   int stale_after_periods = 3;         ///< reading is stale when no sample arrived for more ticks
   int saturation_counts = 32767;       ///< |raw| >= this on any axis flags saturation
+  /// Late or duplicate samples tolerated within disorder_window_periods ticks; one more latches
+  /// the disorder fault (0: the first one latches). At most kFtMaxDisorderLimit.
+  int disorder_limit = 4;
+  int disorder_window_periods = 1000;  ///< ticks (tick() calls) the disorder count looks back
 };
+
+/// Upper bound of FtProtocolConfig::disorder_limit (the driver keeps that many tick stamps).
+inline constexpr int kFtMaxDisorderLimit = 64;
+/// Upper bound of FtProtocolConfig::disorder_window_periods.
+inline constexpr int kFtMaxDisorderWindow = 1000000;
 
 /// Thrown by validate() (and the driver's constructor) for an inconsistent configuration.
 class FtConfigError : public std::invalid_argument {
@@ -88,8 +114,10 @@ class FtConfigError : public std::invalid_argument {
 };
 
 /// Checks ids (11-bit, block inside 0..0x7FF, command id outside the block), positive finite
-/// count factors, a finite invertible calibration, stale_after_periods >= 0 and
-/// 1 <= saturation_counts <= 32768. Throws FtConfigError naming the field. Not real-time safe.
+/// count factors, a finite invertible calibration, stale_after_periods >= 0,
+/// 1 <= saturation_counts <= 32768, 0 <= disorder_limit <= kFtMaxDisorderLimit and
+/// 1 <= disorder_window_periods <= kFtMaxDisorderWindow. Throws FtConfigError naming the field.
+/// Not real-time safe.
 void validate(const FtProtocolConfig& config);
 
 /// Encodes one sample into frames A and B (out[0], out[1]) as the emulated sensor sends them.
@@ -116,7 +144,7 @@ struct FtCommand {
 
 /// The newest complete sample as the driver holds it.
 struct FtReading {
-  model::Wrench wrench_in_S;           ///< C · raw_scaled − bias, N and N·m, sensor frame S
+  model::Wrench wrench_in_S;           ///< C · raw_scaled, N and N·m, sensor frame S (bias not removed)
   std::array<std::int16_t, 6> raw{};   ///< counts Fx, Fy, Fz, Tx, Ty, Tz as received
   std::uint8_t counter = 0;            ///< sample counter of the pair
   std::uint8_t status = 0;             ///< status byte of frame A
@@ -133,9 +161,21 @@ struct FtDriverStats {
   std::uint64_t frames = 0;              ///< frames in the sensor's id block
   std::uint64_t samples = 0;             ///< complete A+B pairs accepted
   std::uint64_t malformed_frames = 0;    ///< wrong length/FD/RTR, or a reserved id of the block
-  std::uint64_t counter_mismatches = 0;  ///< B whose counter differs from the pending A, or a repeat
-  std::uint64_t missed_samples = 0;      ///< counter jumps between accepted samples (sum of gaps)
+  std::uint64_t counter_mismatches = 0;  ///< B whose counter differs from the pending A
+  std::uint64_t missed_samples = 0;      ///< counter gaps between accepted samples (d - 1 each)
   std::uint64_t incomplete_pairs = 0;    ///< an A replaced before its B arrived, or a B without A
+  std::uint64_t duplicate_samples = 0;   ///< complete samples refused: same counter as the newest
+  std::uint64_t late_samples = 0;        ///< complete samples refused: counter 128..255 behind the newest
+};
+
+/// The latched disorder fault (plain data; see "Order" in the file comment).
+struct FtDisorder {
+  bool latched = false;
+  std::uint32_t refused = 0;       ///< late + duplicate samples in the window when it latched (limit + 1)
+  std::uint32_t within_ticks = 0;  ///< ticks between the first and the last of them
+  std::uint8_t counter = 0;        ///< counter of the refused sample that latched it
+  std::uint8_t newest = 0;         ///< counter of the newest accepted sample then
+  bool late = false;               ///< that sample was late (false: a duplicate)
 };
 
 /// Decodes the sensor's sample frames for the executive. Construction validates the config (not
@@ -146,26 +186,23 @@ class FtSensorDriver {
 
   /// Consumes a received frame; true when it belongs to the sensor's id block (whether or not it
   /// was usable), false for anything else (extended, error frames, other ids). A frame B whose
-  /// counter matches the pending frame A completes a sample. Problems are counted in stats().
+  /// counter matches the pending frame A completes a sample, which is accepted only when it is
+  /// newer than the newest (see "Order" above). Problems are counted in stats().
   bool onFrame(const CanFrame& frame);
 
-  /// Call once per loop period: ages the reading by one tick.
+  /// Call once per loop period: ages the reading by one tick (and the disorder window).
   void tick();
 
-  /// The newest reading (bias removed with the current bias).
+  /// The newest accepted reading: calibrated, no bias removed (the tare is the executive's).
   [[nodiscard]] FtReading latest() const;
 
-  /// Averages the next n_samples complete samples (calibrated, before bias) and then uses the
-  /// mean as the bias. n_samples < 1 is taken as 1. The current bias stays in use meanwhile.
-  void tare(int n_samples);
-  /// True while a tare is collecting samples.
-  [[nodiscard]] bool taring() const { return tare_remaining_ > 0; }
-  /// Sets the bias (sensor frame, N and N·m, subtracted after calibration); cancels a tare.
-  void setBias(const model::Wrench& bias);
-  [[nodiscard]] const model::Wrench& bias() const { return bias_; }
+  /// The disorder fault: latched when more than disorder_limit late or duplicate samples arrived
+  /// within disorder_window_periods ticks. Stays latched until reset().
+  [[nodiscard]] const FtDisorder& disorder() const { return disorder_; }
 
-  /// Forgets the reading, the pending frame A and the last counter (e.g. before restarting the
-  /// stream so that a counter restart is not counted as missed samples). Keeps bias and stats.
+  /// Forgets the reading, the pending frame A, the last counter and the disorder window and
+  /// fault (before restarting the stream, so that a counter restart is neither counted as
+  /// missed nor as late samples). Keeps stats.
   void reset();
 
   /// Command frames for this sensor.
@@ -180,6 +217,7 @@ class FtSensorDriver {
 
  private:
   void complete(const CanFrame& frame_b);
+  void refuse(std::uint8_t counter, bool late);
 
   FtProtocolConfig config_;
   FtDriverStats stats_;
@@ -192,11 +230,12 @@ class FtSensorDriver {
   FtReading reading_;
   model::Vec6 calibrated_ = model::Vec6::Zero();  ///< C · raw_scaled of the newest sample
   bool have_last_counter_ = false;
-  // Bias and tare.
-  model::Wrench bias_;
-  int tare_remaining_ = 0;
-  int tare_total_ = 0;
-  model::Vec6 tare_sum_ = model::Vec6::Zero();
+  // Disorder: the tick stamps of the last disorder_limit + 1 refused samples (a ring).
+  std::uint64_t ticks_ = 0;
+  std::array<std::uint64_t, kFtMaxDisorderLimit + 1> refused_at_{};
+  int refused_head_ = 0;
+  int refused_count_ = 0;
+  FtDisorder disorder_;
 };
 
 }  // namespace dockhil::io

@@ -57,6 +57,7 @@ enum class RigFaultKind : std::uint8_t {
   kSensorStale,      ///< no new F/T sample for more than stale_after_periods ticks
   kSensorSaturated,  ///< an axis at its range or the overload bit
   kClock,            ///< the rig stopped pacing the loop (lockstep acknowledgement lost)
+  kSensorDisorder,   ///< persistent late or duplicate F/T samples (replay, second producer)
 };
 [[nodiscard]] const char* toString(RigFaultKind kind) noexcept;
 
