@@ -166,6 +166,8 @@ executive:                      # the daemon (dockhild); docs/executive.md
   commands:
     key_file: ""                # HMAC-SHA256 key (hex, chmod 600); "" = LCM commands refused
     channel: DOCKHIL_COMMAND
+    rig_id: virtual-rig         # bound into every command's MAC (dockhil command --rig-id)
+    state_dir: /var/lib/dockhil # last accepted counter per sender (dockhild --state-dir)
     auto_arm: true              # the embedded default runs a whole session without an operator
     auto_start: true
   tare_s: 0.2

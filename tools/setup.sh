@@ -19,6 +19,8 @@ PKGS=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   liblcm-dev liblcm-bin libglib2.0-dev
+  # HMAC-SHA256 of the operator commands (libcrypto; src/exec/command_auth.cpp).
+  libssl-dev
   can-utils iproute2 rt-tests
   python3 python3-numpy python3-venv
   # tools/with-vcan.sh: the host kernel may lack SocketCAN; then the vcan tests run in a QEMU

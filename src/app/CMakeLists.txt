@@ -11,7 +11,7 @@ target_compile_definitions(dockhil_app_common PRIVATE
                            DOCKHIL_BINDIR_TO_CONFIGDIR="${dockhil_bindir_to_configdir}")
 
 add_executable(dockhil main.cpp command_sender.cpp)
-target_link_libraries(dockhil PRIVATE dockhil_app_common dockhil_validation dockhil_hil dockhil_command_auth dockhil_lcmtypes dockhil_options)
+target_link_libraries(dockhil PRIVATE dockhil_app_common dockhil_validation dockhil_hil dockhil_command_auth dockhil_command_wire dockhil_lcmtypes dockhil_options)
 target_compile_definitions(dockhil PRIVATE DOCKHIL_VERSION="${PROJECT_VERSION}")
 set_target_properties(dockhil PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
@@ -19,8 +19,14 @@ add_executable(dockhil-vrig vrig_main.cpp)
 target_link_libraries(dockhil-vrig PRIVATE dockhil_app_common dockhil_vrig dockhil_config dockhil_options)
 set_target_properties(dockhil-vrig PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
+# dockhild's command thread (raw LCM bytes -> decodeCommand -> CommandVerifier -> executive) and
+# the helper-thread failure report: a library so that test_command_listener runs them.
+add_library(dockhil_daemon_commands STATIC command_listener.cpp thread_failure.cpp)
+target_include_directories(dockhil_daemon_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dockhil_daemon_commands PUBLIC dockhil_exec dockhil_command_wire dockhil_lcmtypes PRIVATE dockhil_options)
+
 add_executable(dockhild dockhild_main.cpp daemon_support.cpp)
-target_link_libraries(dockhild PRIVATE dockhil_app_common dockhil_exec dockhil_hil dockhil_validation dockhil_telemetry dockhil_options)
+target_link_libraries(dockhild PRIVATE dockhil_app_common dockhil_exec dockhil_hil dockhil_validation dockhil_telemetry dockhil_daemon_commands dockhil_options)
 target_include_directories(dockhild PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(dockhild PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 

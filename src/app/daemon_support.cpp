@@ -6,12 +6,10 @@
 #include <cmath>
 #include <cstdio>
 
-#include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
 #include "dockhil/validation/analysis.h"
 #include "dockhil/validation/validation_run.h"
-#include "dockhil_lcm/command_t.hpp"
 
 namespace dockhil::app {
 
@@ -36,9 +34,15 @@ telemetry::PublisherConfig publisherConfig(const config::RigConfig& cfg) {
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
-DaemonSink::DaemonSink(const config::RigConfig& cfg, const model::StewartGeometry& geometry)
-    : cfg_(cfg), geometry_(geometry), log_(1024) {
-  if (!cfg.executive.telemetry.url.empty()) publisher_ = std::make_unique<telemetry::Publisher>(publisherConfig(cfg));
+DaemonSink::DaemonSink(const config::RigConfig& cfg, const model::StewartGeometry& geometry, ThreadFailure* failure)
+    : cfg_(cfg), geometry_(geometry), failure_(failure), log_(1024) {
+  if (!cfg.executive.telemetry.url.empty()) {
+    telemetry::PublisherConfig p = publisherConfig(cfg);
+    p.on_thread_failure = [failure](const char* what) noexcept {
+      if (failure != nullptr) failure->report("telemetry publisher", what);
+    };
+    publisher_ = std::make_unique<telemetry::Publisher>(p);
+  }
   const double run_s = cfg.executive.run_s > 0.0 ? cfg.executive.run_s : cfg.scenario.duration_s;
   const auto n = static_cast<std::size_t>(std::ceil(run_s / cfg.period_s)) + 16;
   force_N_.reserve(n);
@@ -50,7 +54,7 @@ DaemonSink::~DaemonSink() { stop(); }
 void DaemonSink::start() {
   if (publisher_) publisher_->start();
   stop_ = false;
-  if (!printer_.joinable()) printer_ = std::thread([this] { printLoop(); });
+  if (!printer_.joinable()) printer_ = std::thread([this] { runGuarded(failure_, "event printer", [this] { printLoop(); }); });
 }
 
 void DaemonSink::stop() {
@@ -199,58 +203,6 @@ std::string DaemonSink::summaryJson(const exec::Executive& ex, const exec::LoopF
                       {"publish_errors", st.publish_errors}};
   }
   return j.dump(2) + "\n";
-}
-
-// ---------------------------------------------------------------------------------------------
-CommandListener::CommandListener(const config::RigConfig& cfg, exec::Executive& ex, DaemonSink& /*sink*/)
-    : cfg_(cfg), ex_(ex) {
-  const auto& c = cfg.executive.commands;
-  if (c.key_file.empty() || cfg.executive.telemetry.url.empty()) return;
-  try {
-    verifier_ = std::make_unique<exec::CommandVerifier>(exec::loadCommandKey(c.key_file));
-  } catch (const exec::CommandKeyError& e) {
-    throw config::ConfigError(cfg.file + ": executive.commands.key_file: " + e.what());
-  }
-  lcm_ = std::make_unique<lcm::LCM>(cfg.executive.telemetry.url);
-  if (!lcm_->good()) throw std::runtime_error("LCM: cannot open " + cfg.executive.telemetry.url + " for commands");
-  // subscribeFunction: LCM 1.3.1's member-function subscribe() crashes under -fsanitize=undefined.
-  lcm_->subscribeFunction(c.channel, &CommandListener::onMessageThunk, this);
-}
-
-CommandListener::~CommandListener() { stop(); }
-
-void CommandListener::start() {
-  if (!lcm_ || thread_.joinable()) return;
-  stop_ = false;
-  thread_ = std::thread([this] { loop(); });
-}
-
-void CommandListener::stop() {
-  stop_ = true;
-  if (thread_.joinable()) thread_.join();
-}
-
-void CommandListener::loop() {
-  while (!stop_.load()) lcm_->handleTimeout(50);
-}
-
-void CommandListener::onMessageThunk(const lcm::ReceiveBuffer* /*rbuf*/, const std::string& /*channel*/,
-                                     const dockhil_lcm::command_t* msg, CommandListener* self) {
-  self->handle(*msg);
-}
-
-void CommandListener::handle(const dockhil_lcm::command_t& msg) {
-  if (!verifier_) return;
-  const auto now_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                          std::chrono::system_clock::now().time_since_epoch())
-                          .count();
-  const exec::CommandVerdict v = verifier_->verify(msg.command, msg.sender, msg.counter, msg.utime,
-                                                   std::span<const std::int8_t, 32>(msg.hmac, 32), now_us);
-  if (v.accepted()) {
-    ex_.command(v.kind);
-  } else {
-    ex_.commandRejected(v.reject);
-  }
 }
 
 }  // namespace dockhil::app

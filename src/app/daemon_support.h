@@ -1,7 +1,7 @@
 #pragma once
 // dockhild's plumbing around exec::Executive: the telemetry sink (LCM publisher, event log to
-// stdout from a non-real-time thread, the run's force/velocity record for the summary) and the
-// LCM command listener (HMAC-verified commands into the executive's mailbox).
+// stdout from a non-real-time thread, the run's force/velocity record for the summary). The LCM
+// command listener is in command_listener.h.
 #include <atomic>
 #include <memory>
 #include <string>
@@ -9,29 +9,22 @@
 #include <vector>
 
 #include "dockhil/config/rig_config.h"
-#include "dockhil/exec/command_auth.h"
 #include "dockhil/exec/executive.h"
 #include "dockhil/exec/loop_timing.h"
 #include "dockhil/exec/realtime.h"
 #include "dockhil/telemetry/publisher.h"
 #include "dockhil/telemetry/spsc_ring.h"
 #include "dockhil/validation/analysis.h"
-
-namespace lcm {
-class LCM;
-class ReceiveBuffer;
-}  // namespace lcm
-namespace dockhil_lcm {
-class command_t;
-}
+#include "thread_failure.h"
 
 namespace dockhil::app {
 
 /// exec::TelemetrySink for the daemon. onTick/onEvent are real-time safe (ring pushes and
-/// writes into preallocated vectors); the printer thread writes events to stdout.
+/// writes into preallocated vectors); the printer thread writes events to stdout. An exception
+/// that escapes the printer or the publisher thread is reported to `failure` (may be null).
 class DaemonSink final : public exec::TelemetrySink {
  public:
-  DaemonSink(const config::RigConfig& cfg, const model::StewartGeometry& geometry);
+  DaemonSink(const config::RigConfig& cfg, const model::StewartGeometry& geometry, ThreadFailure* failure = nullptr);
   ~DaemonSink() override;
   void start();
   void stop();
@@ -52,37 +45,13 @@ class DaemonSink final : public exec::TelemetrySink {
 
   config::RigConfig cfg_;
   model::StewartGeometry geometry_;
+  ThreadFailure* failure_;
   std::unique_ptr<telemetry::Publisher> publisher_;
   telemetry::SpscRing<telemetry::TelemetryEvent> log_;
   std::thread printer_;
   std::atomic<bool> stop_{false};
   std::vector<double> force_N_, velocity_mps_;
   double run_t0_ = -1.0;
-};
-
-/// Receives dockhil_lcm::command_t on executive.commands.channel, verifies the HMAC with the key
-/// file's key and the replay counter, and hands accepted commands to the executive; rejected
-/// ones are counted and reported (as events, by the executive's tick). Without a key file
-/// nothing is subscribed: commands over LCM are refused.
-class CommandListener {
- public:
-  CommandListener(const config::RigConfig& cfg, exec::Executive& ex, DaemonSink& sink);
-  ~CommandListener();
-  void start();
-  void stop();
-  /// Handles one message (also used by tests without LCM).
-  void handle(const dockhil_lcm::command_t& msg);
-
- private:
-  static void onMessageThunk(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
-                             const dockhil_lcm::command_t* msg, CommandListener* self);
-  void loop();
-  config::RigConfig cfg_;
-  exec::Executive& ex_;
-  std::unique_ptr<exec::CommandVerifier> verifier_;
-  std::unique_ptr<lcm::LCM> lcm_;
-  std::thread thread_;
-  std::atomic<bool> stop_{false};
 };
 
 }  // namespace dockhil::app

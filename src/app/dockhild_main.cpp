@@ -19,8 +19,12 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "app_common.h"
+#include "command_listener.h"
 #include "daemon_support.h"
+#include "thread_failure.h"
 #include "dockhil/config/rig_config.h"
 #include "dockhil/exec/executive.h"
 #include "dockhil/exec/loop_runner.h"
@@ -36,6 +40,7 @@ constexpr int kExitDone = 0;
 constexpr int kExitRuntime = dockhil::app::kExitRuntime;
 constexpr int kExitFault = 4;
 constexpr int kExitLinkLost = 5;
+constexpr int kExitThread = dockhil::app::kExitThread;
 
 const char* kUsage =
     "Usage: dockhild [options]\n"
@@ -56,6 +61,9 @@ const char* kUsage =
     "                       in fault until a reset command or a signal.\n"
     "  --max-time S         Leave the loop after S seconds of executive time whatever the state.\n"
     "  --connect-timeout S  Lockstep: seconds to wait for the virtual rig (default 10).\n"
+    "  --state-dir DIR      Where the last accepted command counter of each sender is kept, so\n"
+    "                       that a restart does not let recorded commands be replayed (default:\n"
+    "                       executive.commands.state_dir, /var/lib/dockhil; must exist).\n"
     "  --quiet              Print only the summary line and errors.\n"
     "  -h, --help           This text.\n"
     "\n"
@@ -65,7 +73,9 @@ const char* kUsage =
     "\n"
     "Exit status: 0 done (or safely stopped), 2 bad usage or configuration, 3 runtime error (CAN\n"
     "interface, real-time set-up with executive.realtime.enforce), 4 ended in a fault (the\n"
-    "summary and stderr name the cause), 5 the lockstep virtual rig stopped answering.\n";
+    "summary and stderr name the cause), 5 the lockstep virtual rig stopped answering, 6 a helper\n"
+    "thread (command listener, telemetry publisher, event printer) failed with an exception: the\n"
+    "executive was quick-stopped; stderr and the summary (thread_failure) name the thread and why.\n";
 
 struct Options {
   std::string config;  ///< "" = the default lookup (app::resolveConfig)
@@ -75,6 +85,7 @@ struct Options {
   bool exit_on_fault = false;
   double max_time_s = 0.0;
   double connect_timeout_s = 10.0;
+  std::string state_dir;  ///< "" = executive.commands.state_dir
   bool quiet = false;
 };
 
@@ -96,6 +107,9 @@ Options parse(int argc, char** argv) {
       o.max_time_s = dockhil::app::parseSeconds("--max-time", value("--max-time"));
     } else if (a == "--connect-timeout") {
       o.connect_timeout_s = dockhil::app::parseSeconds("--connect-timeout", value("--connect-timeout"));
+    } else if (a == "--state-dir") {
+      o.state_dir = value("--state-dir");
+      if (o.state_dir.empty()) throw UsageError("--state-dir needs a directory");
     } else if (a == "--quiet") {
       o.quiet = true;
     } else if (a == "-h" || a == "--help") {
@@ -157,42 +171,48 @@ int run(const Options& o) {
   using namespace dockhil;
   app::LoadedRig loaded = app::loadRig(o.config, o.overrides);
   if (!o.log.empty()) loaded.cfg.executive.telemetry.log_file = o.log;
+  if (!o.state_dir.empty()) loaded.cfg.executive.commands.state_dir = o.state_dir;
   const config::RigConfig& cfg = loaded.cfg;
   if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (the daemon needs its buses)");
   if (!cfg.executive.present) throw config::ConfigError(cfg.file + ": no executive: section");
   const model::StewartGeometry& geometry = loaded.geometry;
   const model::StewartKinematics& kin = *loaded.kin;
-  if (!cfg.executive.commands.key_file.empty()) {  // refuse a bad key before touching the buses
-    try {
-      (void)exec::loadCommandKey(cfg.executive.commands.key_file);
-    } catch (const exec::CommandKeyError& e) {
-      throw config::ConfigError(cfg.file + ": executive.commands.key_file: " + e.what());
-    }
-  }
+  // A bad key, rig id or state directory, or a corrupt counter file, is refused before the
+  // buses are touched.
+  std::unique_ptr<exec::CommandVerifier> verifier = app::makeCommandVerifier(cfg);
   app::Buses buses = app::openBuses(cfg);
   hil::SocketWaiter waiter(buses.raw);
   hil::CanRigOptions lo;
   lo.connect_timeout_s = o.connect_timeout_s;
   hil::CanRig rig(cfg.can, buses.ports, waiter, lo);
 
-  app::DaemonSink sink(cfg, geometry);
+  // A helper thread that fails quick-stops the executive and ends the loop (the runner leaves a
+  // fault after fault_hold_s once a signal was counted); the exit status is then kExitThread.
+  app::ThreadFailure failure([] {
+    if (auto* e = g_exec.load()) e->requestStop(true);
+    g_signals.fetch_add(1);
+  });
+  app::DaemonSink sink(cfg, geometry, &failure);
   exec::Executive ex(cfg, kin, rig, &sink);
-  app::CommandListener commands(cfg, ex, sink);
+  app::ExecutiveTarget command_target(ex);
+  app::CommandListener commands(cfg.executive.telemetry.url, cfg.executive.commands.channel, std::move(verifier),
+                                command_target, &failure);
   IoLatencyProbe io_probe(rig);
 
+  g_exec = &ex;  // before the helpers start: a failing helper must reach it
   startHelpers(sink, commands);
   exec::RealtimeReport rt;
   try {
     rt = exec::setupRealtime(cfg.executive.realtime);
   } catch (const exec::RealtimeError& e) {
     std::fprintf(stderr, "dockhild: %s\n", e.what());
+    g_exec = nullptr;
     commands.stop();
     sink.stop();
     return kExitRuntime;
   }
   if (!o.quiet) std::printf("dockhild: real time: %s\n", rt.summary().c_str());
 
-  g_exec = &ex;
   struct sigaction sa{};
   sa.sa_handler = onSignal;
   sa.sa_flags = SA_RESTART;
@@ -210,6 +230,7 @@ int run(const Options& o) {
     rig.configure();
   } catch (const rig::RigError& e) {
     std::fprintf(stderr, "dockhild: %s\n", e.what());
+    g_exec = nullptr;
     sink.stop();
     commands.stop();
     return kExitLinkLost;
@@ -234,7 +255,12 @@ int run(const Options& o) {
   const exec::LoopFigures final_figures = runner.figures();
   const exec::DurationHistogram& io_latency = io_probe.histogram();
   const std::string summary_path = o.summary.empty() ? cfg.executive.summary_file : o.summary;
-  const std::string json = sink.summaryJson(ex, final_figures, rt, io_latency);
+  std::string json = sink.summaryJson(ex, final_figures, rt, io_latency);
+  if (failure.failed()) {
+    nlohmann::json j = nlohmann::json::parse(json);
+    j["thread_failure"] = failure.cause();
+    json = j.dump(2) + "\n";
+  }
   if (!summary_path.empty()) {
     std::ofstream out(summary_path);
     if (!out) {
@@ -248,6 +274,10 @@ int run(const Options& o) {
     std::fprintf(stderr, "dockhild: FAULT %s: %s\n", exec::toString(ex.fault().cause), ex.fault().text);
     if (rig.master().faulted()) std::fprintf(stderr, "dockhild: master: %s\n", rig.master().fault().describe().c_str());
     if (exit_code == kExitDone) exit_code = kExitFault;
+  }
+  if (failure.failed()) {
+    std::fprintf(stderr, "dockhild: %s (exit %d)\n", failure.cause().c_str(), kExitThread);
+    exit_code = kExitThread;
   }
   std::printf("dockhild: %s after %.3f s (%lld ticks); %s; loop compute p50 %.1f us p99 %.1f us max %.1f us\n",
               exec::toString(ex.state()), s.t_s, static_cast<long long>(s.ticks), sink.resultLine().c_str(),

@@ -31,9 +31,12 @@ const char* kUsage =
     "  validate    Run the seed-002 collision-rebound validation in simulated time:\n"
     "              dynamics -> compensation -> Stewart IK -> plant -> F/T sensor -> dynamics.\n"
     "  command     Send an operator command to dockhild over LCM:\n"
-    "              dockhil command arm|start|stop|reset|tare --key FILE [--sender NAME]\n"
-    "              [--url URL] [--channel NAME] [--counter N] [--repeat N] [--corrupt-mac]\n"
-    "              (HMAC-SHA256 under the key file; counter default: time in us).\n"
+    "              dockhil command arm|start|stop|reset|tare --key FILE --rig-id ID\n"
+    "              [--sender NAME] [--url URL] [--channel NAME] [--counter N]\n"
+    "              [--counter-file FILE] [--repeat N] [--corrupt-mac]\n"
+    "              (HMAC-SHA256 under the key file, bound to the rig id and the channel;\n"
+    "              counter: the counter file's last + 1, default file\n"
+    "              ~/.local/state/dockhil/command-counter).\n"
     "  version     Print the version.\n"
     "\n"
     "validate options:\n"
@@ -217,6 +220,10 @@ int runCommand(int argc, char** argv) {
     auto value = [&](const char* flag) { return dockhil::app::flagValue(i, argc, argv, flag); };
     if (a == "--key") {
       r.key_file = value("--key");
+    } else if (a == "--rig-id") {
+      r.rig_id = value("--rig-id");
+    } else if (a == "--counter-file") {
+      r.counter_file = value("--counter-file");
     } else if (a == "--sender") {
       r.sender = value("--sender");
     } else if (a == "--url") {

@@ -58,6 +58,15 @@ ExecConfig readExecConfig(Reader e) {
     if (out.commands.channel.empty()) c.fail("channel", "expected a channel name");
     out.commands.auto_arm = c.boolean("auto_arm");
     out.commands.auto_start = c.boolean("auto_start");
+    if (c.has("rig_id")) out.commands.rig_id = c.string("rig_id");
+    if (c.has("state_dir")) out.commands.state_dir = c.string("state_dir");
+    if (!out.commands.key_file.empty() && out.commands.rig_id.empty())
+      c.fail("rig_id", "expected this rig's id (bound into every command's MAC) when key_file is set");
+    for (const char ch : out.commands.rig_id) {
+      if (static_cast<unsigned char>(ch) < 0x20 || static_cast<unsigned char>(ch) > 0x7E)
+        c.fail("rig_id", "expected printable ASCII (0x20..0x7E)");
+    }
+    if (out.commands.rig_id.size() > 64) c.fail("rig_id", "expected at most 64 bytes");
     c.finish();
   }
   out.tare_s = e.number("tare_s", Range::positive());

@@ -1,9 +1,14 @@
 #include "dockhil/exec/command_auth.h"
 
 #include <fcntl.h>
+#include <openssl/crypto.h>
+#include <openssl/evp.h>
+#include <openssl/hmac.h>
+#include <openssl/sha.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cstdio>
@@ -16,6 +21,8 @@ namespace {
 
 constexpr std::size_t kMaxKeyFileBytes = 64 * 1024;
 constexpr std::size_t kMaxQuotedBytes = 32;
+constexpr std::size_t kMaxStateFileBytes = 1024 * 1024;
+constexpr const char* kStateHeader = "dockhil-command-counters 1";
 
 void secureZero(void* p, std::size_t n) noexcept {
   volatile auto* v = static_cast<volatile std::uint8_t*>(p);
@@ -130,7 +137,69 @@ std::vector<std::uint8_t> parseKeyText(const std::string& path, std::string_view
   return bytes;
 }
 
+
+std::string errnoText() { return std::strerror(errno); }
+
+bool printable(unsigned char c) noexcept { return c >= 0x20 && c <= 0x7E; }
+
+// "" or what makes `s` unusable as a 1..max_bytes printable-ASCII field.
+std::string printableProblem(std::string_view s, std::size_t max_bytes) {
+  if (s.empty()) return "is empty";
+  if (s.size() > max_bytes) {
+    return "is " + std::to_string(s.size()) + " bytes, at most " + std::to_string(max_bytes) + " allowed";
+  }
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (!printable(c)) return "has the non-printable byte " + hexByte(c) + " at offset " + std::to_string(i);
+  }
+  return "";
+}
+
+int checkedKeyLength(std::span<const std::uint8_t> key) {
+  if (key.size() > static_cast<std::size_t>(INT32_MAX)) throw std::runtime_error("HMAC-SHA256: key too long");
+  return static_cast<int>(key.size());
+}
+
 }  // namespace
+
+// --- SHA-256 and HMAC-SHA256 (OpenSSL) ---------------------------------------------------------
+
+Digest sha256(std::span<const std::uint8_t> message) {
+  Digest out{};
+  unsigned int n = 0;
+  // EVP_Digest, not SHA256(): the one-shot low-level call is deprecated in OpenSSL 3.
+  if (EVP_Digest(message.data(), message.size(), out.data(), &n, EVP_sha256(), nullptr) != 1 || n != out.size()) {
+    throw std::runtime_error("SHA-256: OpenSSL EVP_Digest failed");
+  }
+  return out;
+}
+
+Digest sha256(std::string_view message) {
+  return sha256(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(message.data()), message.size()));
+}
+
+Digest hmacSha256(std::span<const std::uint8_t> key, std::span<const std::uint8_t> message) {
+  Digest out{};
+  unsigned int n = 0;
+  static constexpr std::uint8_t kNoKey = 0;  // OpenSSL wants a non-null pointer for an empty key
+  const void* k = key.empty() ? &kNoKey : key.data();
+  if (HMAC(EVP_sha256(), k, checkedKeyLength(key), message.data(), message.size(), out.data(), &n) == nullptr ||
+      n != out.size()) {
+    throw std::runtime_error("HMAC-SHA256: OpenSSL HMAC() failed");
+  }
+  return out;
+}
+
+Digest hmacSha256(std::span<const std::uint8_t> key, std::string_view message) {
+  return hmacSha256(key,
+                    std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(message.data()), message.size()));
+}
+
+bool constantTimeEqual(std::span<const std::uint8_t> a, std::span<const std::uint8_t> b) noexcept {
+  if (a.size() != b.size()) return false;
+  if (a.empty()) return true;
+  return CRYPTO_memcmp(a.data(), b.data(), a.size()) == 0;
+}
 
 // --- key --------------------------------------------------------------------------------------
 
@@ -180,6 +249,12 @@ CommandKey loadCommandKey(const std::string& path) {
   }
   if (!S_ISREG(st.st_mode)) {
     throw CommandKeyError(path + ": command key file is not a regular file");
+  }
+  // Only the daemon's own user (or root) may have written the key it trusts.
+  const uid_t euid = ::geteuid();
+  if (st.st_uid != euid && st.st_uid != 0) {
+    throw CommandKeyError(path + ": owned by uid " + std::to_string(st.st_uid) + ", not by this process's user (uid " +
+                          std::to_string(euid) + ") or root; chown " + std::to_string(euid) + " " + path);
   }
   if ((st.st_mode & 077) != 0) {
     char mode[8];
@@ -236,19 +311,34 @@ std::optional<CommandKind> parseCommandKind(std::string_view word) noexcept {
 const char* toString(CommandReject reject) {
   switch (reject) {
     case CommandReject::kNone: return "none";
+    case CommandReject::kBadFingerprint: return "bad_fingerprint";
+    case CommandReject::kTruncated: return "truncated";
+    case CommandReject::kBadStringLength: return "bad_string_length";
+    case CommandReject::kBadString: return "bad_string";
+    case CommandReject::kTrailingBytes: return "trailing_bytes";
     case CommandReject::kMalformed: return "malformed";
     case CommandReject::kBadMac: return "bad_mac";
     case CommandReject::kReplay: return "replay";
     case CommandReject::kStale: return "stale";
+    case CommandReject::kStateError: return "state_error";
+    case CommandReject::kInternal: return "internal";
   }
   return "unknown";
 }
 
+std::string rigIdProblem(std::string_view rig_id) { return printableProblem(rig_id, kMaxRigIdBytes); }
+
+std::string channelProblem(std::string_view channel) { return printableProblem(channel, kMaxCommandChannelBytes); }
+
 // --- signing ----------------------------------------------------------------------------------
 
-std::string canonicalCommandBytes(std::string_view command, std::string_view sender,
+std::string canonicalCommandBytes(const CommandScope& scope, std::string_view command, std::string_view sender,
                                   std::int64_t counter, std::int64_t utime) {
-  std::string s = "dockhil-cmd-v1\n";
+  std::string s = "dockhil-cmd-v2\n";
+  s.append(scope.rig_id);
+  s += '\n';
+  s.append(scope.channel);
+  s += '\n';
   s.append(command);
   s += '\n';
   s.append(sender);
@@ -259,108 +349,308 @@ std::string canonicalCommandBytes(std::string_view command, std::string_view sen
   return s;
 }
 
-Digest signCommand(const CommandKey& key, std::string_view command, std::string_view sender,
-                   std::int64_t counter, std::int64_t utime) {
-  return hmacSha256(key.bytes(), canonicalCommandBytes(command, sender, counter, utime));
+Digest signCommand(const CommandKey& key, const CommandScope& scope, std::string_view command,
+                   std::string_view sender, std::int64_t counter, std::int64_t utime) {
+  return hmacSha256(key.bytes(), canonicalCommandBytes(scope, command, sender, counter, utime));
 }
 
-Digest signCommand(const CommandKey& key, CommandKind command, std::string_view sender,
-                   std::int64_t counter, std::int64_t utime) {
-  return signCommand(key, toString(command), sender, counter, utime);
+bool CommandMessage::setText(std::string_view command, std::string_view sender) noexcept {
+  if (command.size() > command_bytes.size() || sender.size() > sender_bytes.size()) return false;
+  std::copy(command.begin(), command.end(), command_bytes.begin());
+  command_size = command.size();
+  std::copy(sender.begin(), sender.end(), sender_bytes.begin());
+  sender_size = sender.size();
+  return true;
+}
+
+std::uint64_t CommandVerifierStats::rejected() const noexcept {
+  std::uint64_t n = 0;
+  for (std::size_t i = 1; i < by_reason.size(); ++i) n += by_reason[i];
+  return n;
+}
+
+// --- counter state file -------------------------------------------------------------------------
+
+std::string formatCommandCounters(const std::map<std::string, std::int64_t, std::less<>>& counters) {
+  std::string s =
+      "# dockhil command counters: the last accepted counter of each sender (dockhild writes it;\n"
+      "# deleting it forgets them and lets commands recorded before be replayed once)\n";
+  s += kStateHeader;
+  s += '\n';
+  for (const auto& [sender, counter] : counters) {
+    s += decimal(counter);
+    s += ' ';
+    s += sender;
+    s += '\n';
+  }
+  return s;
+}
+
+std::optional<std::map<std::string, std::int64_t, std::less<>>> readCommandCounters(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);
+  if (fd < 0) {
+    if (errno == ENOENT) return std::nullopt;
+    throw CommandStateError(path + ": cannot open the command counter file: " + errnoText());
+  }
+  FdCloser closer(fd);
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw CommandStateError(path + ": cannot stat the command counter file: " + errnoText());
+  if (!S_ISREG(st.st_mode)) throw CommandStateError(path + ": the command counter file is not a regular file");
+  std::string text;
+  text.resize(kMaxStateFileBytes + 1);
+  std::size_t total = 0;
+  while (total < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + total, text.size() - total);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw CommandStateError(path + ": cannot read the command counter file: " + errnoText());
+    }
+    if (n == 0) break;
+    total += static_cast<std::size_t>(n);
+  }
+  if (total > kMaxStateFileBytes) {
+    throw CommandStateError(path + ": corrupt command counter file: larger than " +
+                            std::to_string(kMaxStateFileBytes) + " bytes");
+  }
+  text.resize(total);
+
+  const auto corrupt = [&](std::size_t line, const std::string& what) {
+    return CommandStateError(path + ":" + std::to_string(line) + ": corrupt command counter file: " + what +
+                             "; the replay counters cannot be restored (fix the file, or delete it to forget "
+                             "every sender's counter, which lets commands recorded before be replayed once)");
+  };
+  if (text.empty()) throw corrupt(1, "the file is empty (expected the line '" + std::string(kStateHeader) + "')");
+  if (text.back() != '\n') {
+    const std::size_t lines = static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
+    throw corrupt(lines, "the last line does not end in a newline (an incomplete write)");
+  }
+  std::map<std::string, std::int64_t, std::less<>> counters;
+  bool header = false;
+  std::size_t line_no = 0;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    const std::size_t eol = text.find('\n', pos);
+    const std::string_view line(text.data() + pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    if (!line.empty() && line.front() == '#') continue;
+    if (!header) {
+      if (line != kStateHeader) {
+        throw corrupt(line_no, "expected the line '" + std::string(kStateHeader) + "', got " + quoted(line));
+      }
+      header = true;
+      continue;
+    }
+    const std::size_t space = line.find(' ');
+    if (space == std::string_view::npos || space == 0) {
+      throw corrupt(line_no, "expected '<counter> <sender>', got " + quoted(line));
+    }
+    std::int64_t counter = 0;
+    const auto [end, ec] = std::from_chars(line.data(), line.data() + space, counter);
+    if (ec != std::errc() || end != line.data() + space || (line[0] == '0' && space > 1) ||
+        (line[0] == '-' && (space == 1 || line[1] == '0'))) {
+      throw corrupt(line_no, "the counter " + quoted(line.substr(0, space)) + " is not a decimal int64");
+    }
+    const std::string_view sender = line.substr(space + 1);
+    if (const std::string p = printableProblem(sender, kMaxCommandSenderBytes); !p.empty()) {
+      throw corrupt(line_no, "the sender " + quoted(sender) + " " + p);
+    }
+    if (!counters.emplace(std::string(sender), counter).second) {
+      throw corrupt(line_no, "the sender " + quoted(sender) + " appears twice");
+    }
+  }
+  if (!header) throw corrupt(line_no, "no line '" + std::string(kStateHeader) + "'");
+  return counters;
+}
+
+void writeFileAtomically(const std::string& path, std::string_view content, mode_t mode) {
+  const std::size_t slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, mode);
+  if (fd < 0) throw CommandStateError(tmp + ": cannot create: " + errnoText());
+  {
+    FdCloser closer(fd);
+    std::size_t done = 0;
+    while (done < content.size()) {
+      const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        const std::string why = errnoText();
+        ::unlink(tmp.c_str());
+        throw CommandStateError(tmp + ": cannot write: " + why);
+      }
+      done += static_cast<std::size_t>(n);
+    }
+    if (::fsync(fd) != 0) {
+      const std::string why = errnoText();
+      ::unlink(tmp.c_str());
+      throw CommandStateError(tmp + ": fsync failed: " + why);
+    }
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = errnoText();
+    ::unlink(tmp.c_str());
+    throw CommandStateError(path + ": cannot rename " + tmp + " over it: " + why);
+  }
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0) throw CommandStateError(dir + ": cannot open the directory to fsync it: " + errnoText());
+  FdCloser dir_closer(dfd);
+  if (::fsync(dfd) != 0) throw CommandStateError(dir + ": fsync of the directory failed: " + errnoText());
 }
 
 // --- verifier ---------------------------------------------------------------------------------
 
-CommandVerifier::CommandVerifier(CommandKey key, std::int64_t max_age_us)
-    : key_(std::move(key)), max_age_us_(max_age_us) {
-  if (max_age_us < 0) {
-    throw std::invalid_argument("command max age must be >= 0 µs (0 disables), got " +
-                                std::to_string(max_age_us));
+CommandVerifier::CommandVerifier(CommandKey key, CommandVerifierOptions options)
+    : key_(std::move(key)), options_(std::move(options)) {
+  if (const std::string p = rigIdProblem(options_.scope.rig_id); !p.empty()) {
+    throw std::invalid_argument("command rig id " + quoted(options_.scope.rig_id) + " " + p +
+                                " (1.." + std::to_string(kMaxRigIdBytes) + " printable ASCII bytes)");
   }
+  if (const std::string p = channelProblem(options_.scope.channel); !p.empty()) {
+    throw std::invalid_argument("command channel " + quoted(options_.scope.channel) + " " + p + " (1.." +
+                                std::to_string(kMaxCommandChannelBytes) + " printable ASCII bytes)");
+  }
+  if (options_.max_age_us < 0) {
+    throw std::invalid_argument("command max age must be >= 0 µs (0 disables), got " +
+                                std::to_string(options_.max_age_us));
+  }
+  if (options_.state_dir.empty()) return;
+  struct stat st {};
+  if (::stat(options_.state_dir.c_str(), &st) != 0) {
+    throw CommandStateError(options_.state_dir + ": command state directory: " + errnoText() +
+                            " (executive.commands.state_dir or dockhild --state-dir; systemd's "
+                            "StateDirectory=dockhil makes /var/lib/dockhil)");
+  }
+  if (!S_ISDIR(st.st_mode)) throw CommandStateError(options_.state_dir + ": command state directory is not a directory");
+  state_path_ = options_.state_dir + (options_.state_dir.back() == '/' ? "" : "/") + kStateFileName;
+  if (auto restored = readCommandCounters(state_path_)) counters_ = std::move(*restored);
+}
+
+std::optional<std::int64_t> CommandVerifier::lastAcceptedCounter(std::string_view sender) const {
+  const auto it = counters_.find(sender);
+  if (it == counters_.end()) return std::nullopt;
+  return it->second;
 }
 
 CommandVerdict CommandVerifier::reject(CommandReject reason, std::string detail) {
-  switch (reason) {
-    case CommandReject::kMalformed: ++stats_.malformed; break;
-    case CommandReject::kBadMac: ++stats_.bad_mac; break;
-    case CommandReject::kReplay: ++stats_.replay; break;
-    case CommandReject::kStale: ++stats_.stale; break;
-    case CommandReject::kNone: break;
-  }
+  if (reason == CommandReject::kNone) reason = CommandReject::kInternal;  // a refusal is never "none"
+  ++stats_.by_reason[static_cast<std::size_t>(reason)];
   CommandVerdict v;
   v.reject = reason;
   v.detail = std::move(detail);
   return v;
 }
 
-CommandVerdict CommandVerifier::verify(std::string_view command, std::string_view sender,
-                                       std::int64_t counter, std::int64_t utime,
-                                       std::span<const std::int8_t, 32> hmac, std::int64_t now_utime) {
-  Digest mac;
-  for (std::size_t i = 0; i < mac.size(); ++i) mac[i] = static_cast<std::uint8_t>(hmac[i]);
-  return verify(command, sender, counter, utime, std::span<const std::uint8_t, 32>(mac), now_utime);
+CommandVerdict CommandVerifier::refuse(CommandReject reason, std::string detail) {
+  return reject(reason, std::move(detail));
 }
 
-CommandVerdict CommandVerifier::verify(std::string_view command, std::string_view sender,
-                                       std::int64_t counter, std::int64_t utime,
-                                       std::span<const std::uint8_t, 32> hmac, std::int64_t now_utime) {
+void CommandVerifier::advance(std::string_view sender, std::int64_t counter) {
+  if (!state_path_.empty()) {
+    auto next = counters_;
+    next.insert_or_assign(std::string(sender), counter);
+    writeFileAtomically(state_path_, formatCommandCounters(next));
+    counters_ = std::move(next);
+    return;
+  }
+  counters_.insert_or_assign(std::string(sender), counter);
+}
+
+CommandVerdict CommandVerifier::verify(const CommandMessage& m, std::int64_t received_us, std::int64_t now_us) {
+  return verify(m.command(), m.sender(), m.counter, m.utime, m.hmac, received_us, now_us);
+}
+
+CommandVerdict CommandVerifier::verify(std::string_view command, std::string_view sender, std::int64_t counter,
+                                       std::int64_t utime, std::span<const std::uint8_t, 32> hmac,
+                                       std::int64_t received_us, std::int64_t now_us) {
+  try {
+    return verifyChecked(command, sender, counter, utime, hmac, received_us, now_us);
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    return reject(CommandReject::kInternal, std::string("internal: ") + e.what());
+  }
+}
+
+CommandVerdict CommandVerifier::verifyChecked(std::string_view command, std::string_view sender,
+                                              std::int64_t counter, std::int64_t utime,
+                                              std::span<const std::uint8_t, 32> hmac, std::int64_t received_us,
+                                              std::int64_t now_us) {
   // 1. Syntax (see the header for why this comes before the MAC).
   const std::optional<CommandKind> kind = parseCommandKind(command);
-  if (!kind) {
-    return reject(CommandReject::kMalformed, "malformed: unknown command " + quoted(command));
-  }
+  if (!kind) return reject(CommandReject::kMalformed, "malformed: unknown command " + quoted(command));
   if (sender.empty()) return reject(CommandReject::kMalformed, "malformed: empty sender");
   if (sender.size() > kMaxCommandSenderBytes) {
-    return reject(CommandReject::kMalformed,
-                  "malformed: sender is " + std::to_string(sender.size()) + " bytes, at most " +
-                      std::to_string(kMaxCommandSenderBytes) + " allowed");
+    return reject(CommandReject::kMalformed, "malformed: sender is " + std::to_string(sender.size()) +
+                                                 " bytes, at most " + std::to_string(kMaxCommandSenderBytes) +
+                                                 " allowed");
   }
   for (std::size_t i = 0; i < sender.size(); ++i) {
     const auto c = static_cast<unsigned char>(sender[i]);
-    if (c < 0x20 || c > 0x7E) {
-      return reject(CommandReject::kMalformed, "malformed: non-printable byte " + hexByte(c) +
-                                                   " at offset " + std::to_string(i) +
-                                                   " of sender " + quoted(sender));
+    if (!printable(c)) {
+      return reject(CommandReject::kMalformed, "malformed: non-printable byte " + hexByte(c) + " at offset " +
+                                                   std::to_string(i) + " of sender " + quoted(sender));
     }
   }
 
   // 2. Authenticity. Nothing below may be trusted before this.
-  const Digest expected = signCommand(key_, command, sender, counter, utime);
+  const Digest expected = signCommand(key_, options_.scope, command, sender, counter, utime);
   if (!constantTimeEqual(expected, hmac)) {
-    return reject(CommandReject::kBadMac, std::string("bad MAC: unauthenticated ") + toString(*kind) +
-                                              " from " + quoted(sender) + " counter " +
-                                              decimal(counter));
+    return reject(CommandReject::kBadMac, std::string("bad MAC: unauthenticated ") + toString(*kind) + " from " +
+                                              quoted(sender) + " counter " + decimal(counter) + " (rig " +
+                                              quoted(options_.scope.rig_id) + ", channel " +
+                                              quoted(options_.scope.channel) + ")");
+  }
+  const std::string what = std::string(toString(*kind)) + " from " + quoted(sender) + " counter " + decimal(counter);
+  const std::optional<std::int64_t> last = lastAcceptedCounter(sender);
+  const bool is_new = !last || counter > *last;
+
+  // 3. A stop is never refused for its counter or its age.
+  if (*kind == CommandKind::kStop) {
+    std::string detail = "accepted " + what;
+    if (is_new) {
+      try {
+        advance(sender, counter);
+      } catch (const CommandStateError& e) {
+        detail += std::string(" (counter not persisted: ") + e.what() + ")";
+      }
+    } else {
+      detail += " (not above the last accepted " + decimal(*last) + ": a stop is accepted anyway)";
+    }
+    ++stats_.accepted;
+    CommandVerdict v;
+    v.reject = CommandReject::kNone;
+    v.kind = *kind;
+    v.detail = std::move(detail);
+    return v;
   }
 
-  // 3. Replay.
-  if (last_counter_ && counter <= *last_counter_) {
-    return reject(CommandReject::kReplay, std::string("replay: ") + toString(*kind) + " from " +
-                                              quoted(sender) + " counter " + decimal(counter) +
-                                              " <= last accepted " + decimal(*last_counter_));
-  }
+  // 4. Replay.
+  if (!is_new) return reject(CommandReject::kReplay, "replay: " + what + " <= last accepted " + decimal(*last));
 
-  // 4. Age. Unsigned arithmetic: the distance between any two int64 values fits in uint64.
-  if (max_age_us_ > 0) {
-    const bool behind = now_utime >= utime;
-    const std::uint64_t distance =
-        behind ? static_cast<std::uint64_t>(now_utime) - static_cast<std::uint64_t>(utime)
-               : static_cast<std::uint64_t>(utime) - static_cast<std::uint64_t>(now_utime);
-    if (distance > static_cast<std::uint64_t>(max_age_us_)) {
-      return reject(CommandReject::kStale,
-                    std::string("stale: ") + toString(*kind) + " from " + quoted(sender) +
-                        " counter " + decimal(counter) + ", utime " + std::to_string(distance) +
-                        " us " + (behind ? "behind" : "ahead of") + " the receiver clock (max " +
-                        decimal(max_age_us_) + " us)");
+  // 5. Age on the receiver's own clock. Unsigned: the distance between any two int64 fits in uint64.
+  if (options_.max_age_us > 0 && now_us > received_us) {
+    const std::uint64_t waited = static_cast<std::uint64_t>(now_us) - static_cast<std::uint64_t>(received_us);
+    if (waited > static_cast<std::uint64_t>(options_.max_age_us)) {
+      return reject(CommandReject::kStale, "stale: " + what + " waited " + std::to_string(waited) +
+                                               " us since its reception (max " + decimal(options_.max_age_us) +
+                                               " us)");
     }
   }
 
-  last_counter_ = counter;
+  // 6. Persist before acting on it: a command whose counter is not on disk could be replayed
+  // after a restart.
+  try {
+    advance(sender, counter);
+  } catch (const CommandStateError& e) {
+    return reject(CommandReject::kStateError, "state_error: " + what + " refused: " + e.what());
+  }
   ++stats_.accepted;
   CommandVerdict v;
   v.reject = CommandReject::kNone;
   v.kind = *kind;
-  v.detail = std::string("accepted ") + toString(*kind) + " from " + quoted(sender) + " counter " +
-             decimal(counter);
+  v.detail = "accepted " + what;
   return v;
 }
 

@@ -239,14 +239,18 @@ void Executive::handleCommands() {
             toString(static_cast<Command>(c)), toString(state_));
     }
   }
+  // At most one command_rejected event per second of executive time, carrying the count since
+  // the previous one: a flood of refused commands must not fill the event rings (and crowd a
+  // fault event out) nor the log.
   const std::uint64_t rejected = rejected_.load(std::memory_order_acquire);
-  if (rejected != rejected_reported_) {
+  summary_.commands_rejected = rejected;
+  if (rejected != rejected_reported_ && t_ - rejected_event_t_ >= kRejectedEventInterval_s) {
     event(telemetry::Severity::kWarning, "command_rejected",
           {static_cast<double>(rejected - rejected_reported_), static_cast<double>(rejected)},
           "%llu command(s) refused, last: %s", static_cast<unsigned long long>(rejected - rejected_reported_),
           toString(static_cast<CommandReject>(last_reject_.load(std::memory_order_relaxed))));
     rejected_reported_ = rejected;
-    summary_.commands_rejected = rejected;
+    rejected_event_t_ = t_;
   }
   const bool stop_now = stop == 1 || has(Command::kStop);
   if (stop_now) {

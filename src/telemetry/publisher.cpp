@@ -488,7 +488,20 @@ std::size_t Publisher::processPending() {
   return total;
 }
 
-void Publisher::run() {
+void Publisher::run() noexcept {
+  char failure[256] = "unknown exception (not a std::exception)";
+  try {
+    runLoop();
+    return;
+  } catch (const std::exception& e) {
+    std::snprintf(failure, sizeof failure, "%s", e.what());
+  } catch (...) {
+  }
+  std::fprintf(stderr, "dockhil telemetry: the publisher thread stopped: %s\n", failure);
+  if (config_.on_thread_failure) config_.on_thread_failure(failure);
+}
+
+void Publisher::runLoop() {
   auto last_flush = std::chrono::steady_clock::now();
   for (;;) {
     const bool stopping = stop_requested_.load(std::memory_order_acquire);
@@ -499,6 +512,9 @@ void Publisher::run() {
       // Not real-time and not fatal for the loop: report, count and keep publishing.
       impl_->publish_errors.fetch_add(1, std::memory_order_relaxed);
       std::fprintf(stderr, "dockhil telemetry: %s\n", e.what());
+    } catch (...) {
+      impl_->publish_errors.fetch_add(1, std::memory_order_relaxed);
+      std::fprintf(stderr, "dockhil telemetry: unknown exception (not a std::exception) while publishing\n");
     }
     const auto now = std::chrono::steady_clock::now();
     if (now - last_flush >= config_.log_flush_every) {

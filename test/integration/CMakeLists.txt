@@ -61,3 +61,13 @@ add_test(NAME log_check
                  ${PROJECT_SOURCE_DIR}/tools/log_check.py ${PROJECT_BINARY_DIR}/lcmtypes/python
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(log_check PROPERTIES LABELS "integration")
+
+# The command wire format and MAC against lcm-gen's Python types and Python's hmac module
+# (test_command_wire.py through command_wire_tool): interoperability with code that is not ours.
+add_executable(command_wire_tool command_wire_tool.cpp)
+target_link_libraries(command_wire_tool PRIVATE dockhil_command_wire dockhil_options)
+add_test(NAME command_wire_python
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_command_wire.py $<TARGET_FILE:command_wire_tool>
+                 ${PROJECT_BINARY_DIR}/lcmtypes/python
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(command_wire_python PROPERTIES LABELS "integration")

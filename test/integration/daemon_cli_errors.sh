@@ -27,6 +27,11 @@ expect() {  # expect STATUS REGEX -- PROGRAM ARGS...
 printf '%064d\n' 7 >"$tmp/key.0644" && chmod 644 "$tmp/key.0644"
 printf 'abcd\n' >"$tmp/short.key" && chmod 600 "$tmp/short.key"
 printf 'zz%062d\n' 0 >"$tmp/hex.key" && chmod 600 "$tmp/hex.key"
+printf '%064d\n' 7 >"$tmp/good.key" && chmod 600 "$tmp/good.key"
+cp "$tmp/good.key" "$tmp/foreign.key" && chmod 600 "$tmp/foreign.key"
+mkdir -p "$tmp/state" "$tmp/corrupt"
+printf 'dockhil-command-counters 1\n12 console\nnot a line\n' >"$tmp/corrupt/command-counters"
+KEY="executive.commands.key_file=$tmp/good.key"
 
 expect 2 "unknown option '--bogus'" -- "$DOCKHILD" --bogus
 expect 2 "--max-time needs a positive number of seconds, not 'soon'" -- "$DOCKHILD" --max-time soon
@@ -37,14 +42,47 @@ expect 2 "executive.realtime.priority: expected an integer \[0, 99\], got 120" -
 expect 2 "key_file: .*mode 0644.*chmod 600" -- "$DOCKHILD" --set "executive.commands.key_file=$tmp/key.0644"
 expect 2 "key_file: .*need at least 32 bytes" -- "$DOCKHILD" --set "executive.commands.key_file=$tmp/short.key"
 expect 2 "key_file: .*non-hex character 'z'" -- "$DOCKHILD" --set "executive.commands.key_file=$tmp/hex.key"
+expect 2 "executive.commands.rig_id: expected this rig's id" -- "$DOCKHILD" --set "$KEY" --set 'executive.commands.rig_id=""'
+expect 2 "--state-dir needs a directory" -- "$DOCKHILD" --state-dir ""
+expect 3 "$tmp/absent: command state directory: No such file or directory" -- "$DOCKHILD" --set "$KEY" --state-dir "$tmp/absent"
+expect 3 "$tmp/corrupt/command-counters:3: corrupt command counter file: the counter 'not' is not a decimal int64" -- \
+  "$DOCKHILD" --set "$KEY" --state-dir "$tmp/corrupt"
+if [ "$(id -u)" -eq 0 ]; then
+  chown 12345 "$tmp/foreign.key"
+  expect 2 "key_file: .*owned by uid 12345, not by this process's user \(uid 0\) or root" -- \
+    "$DOCKHILD" --set "executive.commands.key_file=$tmp/foreign.key" --state-dir "$tmp/state"
+fi
 expect 0 "Exit status: 0 done" -- "$DOCKHILD" --help
+expect 0 "6 a helper" -- "$DOCKHILD" --help
+expect 0 "--state-dir DIR" -- "$DOCKHILD" --help
 expect 2 "--clock must be lockstep or free, not 'fast'" -- "$VRIG" --clock fast
 expect 2 "unknown kind 'sensor-melt'" -- "$VRIG" --fault sensor-melt@1
 expect 2 "leg '9' is not 1..6" -- "$VRIG" --fault drive-emcy@1:9
 expect 2 "can.clock: expected one of" -- "$VRIG" --set can.clock=sometimes
 expect 0 "sensor-drop@T" -- "$VRIG" --help
 expect 2 "command needs --key FILE" -- "$DOCKHIL" command arm
-expect 3 "mode 0644" -- "$DOCKHIL" command arm --key "$tmp/key.0644"
+expect 3 "mode 0644" -- "$DOCKHIL" command arm --key "$tmp/key.0644" --rig-id virtual-rig
+expect 2 "command needs --rig-id ID" -- "$DOCKHIL" command arm --key "$tmp/good.key"
+expect 2 "--rig-id has the non-printable byte 0x09" -- "$DOCKHIL" command arm --key "$tmp/good.key" --rig-id "$(printf 'a\tb')"
+expect 2 "unknown command 'launch'" -- "$DOCKHIL" command launch --key "$tmp/good.key" --rig-id r
+# The sender's own counter file: starts at the wall clock in us, then +1; an explicit --counter is
+# used as given and the file keeps the larger; a corrupt file is refused naming it.
+send() { "$DOCKHIL" command "$@" --key "$tmp/good.key" --rig-id virtual-rig --url memq:// --counter-file "$tmp/sender/counter"; }
+before=$(($(date +%s) * 1000000))
+expect 0 "sent 'arm' from 'dockhil-cli' to rig 'virtual-rig', counter [0-9]+" -- send arm
+first=$(sed -n 2p "$tmp/sender/counter")
+if [ "$(sed -n 1p "$tmp/sender/counter")" = "dockhil-command-counter 1" ] && [ "$first" -ge "$before" ]; then
+  passes=$((passes + 1))
+else
+  echo "FAIL: counter file after the first command:"; sed 's/^/    /' "$tmp/sender/counter"; fails=$((fails + 1))
+fi
+expect 0 "counter $((first + 1)), on DOCKHIL_COMMAND" -- send start
+expect 0 "counter 5, on" -- send stop --counter 5
+expect 0 "counter $((first + 2)), on" -- send tare
+expect 0 "counter $((first + 10)), on" -- send tare --counter $((first + 10))
+expect 0 "counter $((first + 11)), on" -- send arm
+printf 'dockhil-command-counter 1\n12x\n' >"$tmp/sender/counter"
+expect 3 "$tmp/sender/counter: corrupt command counter file: '12x' is not a decimal int64" -- send arm
 # Without SocketCAN in the kernel the buses cannot open: exit 3 naming the bus and the way out.
 if ! ip link show vcan0 >/dev/null 2>&1; then
   expect 3 "cannot open bus leg1: vcan0: .*tools/with-vcan.sh" -- "$DOCKHILD"

@@ -14,6 +14,10 @@ dockhil_add_test(NAME test_vrig SOURCES test_vrig.cpp LIBS dockhil::vrig dockhil
 dockhil_add_test(NAME test_records SOURCES test_records.cpp LIBS dockhil::records LABELS unit)
 dockhil_add_test(NAME test_telemetry SOURCES test_telemetry.cpp LIBS dockhil::telemetry LABELS unit)
 dockhil_add_test(NAME test_command_auth SOURCES test_command_auth.cpp LIBS dockhil::command_auth LABELS unit)
+dockhil_add_test(NAME test_command_wire SOURCES test_command_wire.cpp LIBS dockhil::command_wire dockhil::lcmtypes LABELS unit)
+# dockhild's command thread over LCM memq:// (raw bytes -> decoder -> verifier -> target), its
+# thread-failure path, and the config's command keys.
+dockhil_add_test(NAME test_command_listener SOURCES test_command_listener.cpp LIBS dockhil_daemon_commands LABELS unit)
 dockhil_add_test(NAME test_executive SOURCES test_executive.cpp LIBS dockhil::exec dockhil::hil dockhil::vrig dockhil::validation LABELS integration)
 dockhil_add_test(NAME test_loop_runner SOURCES test_loop_runner.cpp LIBS dockhil::exec dockhil::validation dockhil::vrig LABELS unit)
 

@@ -376,6 +376,54 @@ TEST(Executive, SafeStopQuickStopAndResetThroughTheCommands) {
   EXPECT_EQ(s.exec.state(), State::kDone) << s.exec.fault().text;
 }
 
+// A flood of refused commands (10,000 over 2 s of ticks, e.g. bad MACs) gives at most one
+// command_rejected event per second, each with the count since the previous one, so it cannot
+// fill the event ring: a fault latched right after still reaches the sink. (Unlimited, the flood
+// would be 2,000 events and crowd the fault out of the sink's 256 slots.)
+TEST(Executive, ARejectFloodIsOneEventPerSecondAndNeverCrowdsOutAFault) {
+  Session s({"executive.commands.auto_arm=false", "executive.commands.auto_start=false"});
+  s.runUntil([&] { return s.exec.state() == State::kReady; }, 20000);
+  ASSERT_EQ(s.exec.state(), State::kReady);
+  const double t0 = s.exec.time();
+  const CommandReject reasons[] = {CommandReject::kBadMac, CommandReject::kReplay, CommandReject::kBadStringLength,
+                                   CommandReject::kBadFingerprint, CommandReject::kBadMac};
+  const int flood_ticks = static_cast<int>(std::lround(2.0 / s.cfg.period_s));
+  g_allocs = 0;
+  for (int k = 0; k < flood_ticks; ++k) {
+    for (const CommandReject r : reasons) s.exec.commandRejected(r);
+    s.step(/*count_allocs=*/true);
+  }
+  EXPECT_EQ(g_allocs.load(), 0) << "the tick allocated while reporting refusals";
+  EXPECT_EQ(s.exec.summary().commands_rejected, 10000u);
+  s.exec.requestStop(true);
+  s.step();
+  ASSERT_EQ(s.exec.state(), State::kFault);
+  const TelemetryEvent* fault = s.sink.findEvent(toString(FaultCause::kOperator));
+  ASSERT_NE(fault, nullptr) << "the fault event was crowded out (" << s.sink.events_.size() << " events)";
+  EXPECT_EQ(fault->severity, telemetry::Severity::kFault);
+  // Another second in fault: the rest of the count is reported.
+  s.runUntil([] { return false; }, static_cast<long>(std::lround(1.1 / s.cfg.period_s)));
+
+  std::vector<const TelemetryEvent*> rejected;
+  for (const auto& e : s.sink.events_)
+    if (telemetry::textView(e.code) == "command_rejected") rejected.push_back(&e);
+  ASSERT_GE(rejected.size(), 2u);
+  EXPECT_LE(rejected.size(), 4u);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < rejected.size(); ++i) {
+    sum += rejected[i]->values[0];
+    EXPECT_EQ(rejected[i]->values[1], sum) << "event " << i << " carries the running total";
+    if (i > 0) {
+      EXPECT_GE(rejected[i]->t_s - rejected[i - 1]->t_s, 1.0 - 1e-9) << "event " << i;
+    }
+  }
+  EXPECT_EQ(sum, 10000.0);
+  EXPECT_EQ(rejected[0]->values[0], 5.0) << "the first refusal is reported at once";
+  EXPECT_NEAR(rejected[0]->t_s, t0 + s.cfg.period_s, 1e-9);
+  EXPECT_NE(std::string(telemetry::textView(rejected.back()->text)).find("last: bad_mac"), std::string::npos)
+      << telemetry::textView(rejected.back()->text);
+}
+
 TEST(SafetyMonitor, LegVelocityAndStrokeAreCheckedOnTheTargets) {
   dockhil::testing::MemoryRig r;
   SafetyMonitor m(r.cfg.executive.safety, r.kin->geometry(), r.cfg.period_s);

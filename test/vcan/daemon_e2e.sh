@@ -78,11 +78,12 @@ logger_pid=$!
 sub_pid=$!
 for _ in $(seq 1 300); do [ -e "$tmp/subscriber.ready" ] && break; sleep 0.1; done
 [ -e "$tmp/subscriber.ready" ] || bad "the Python subscriber did not start"
-"$DOCKHILD" --config "$CFG" --set "executive.commands.key_file=$tmp/key" \
+mkdir -p "$tmp/state"
+"$DOCKHILD" --config "$CFG" --set "executive.commands.key_file=$tmp/key" --state-dir "$tmp/state" \
   --set executive.commands.auto_arm=false --set executive.commands.auto_start=false \
   --set executive.telemetry.decimation=5 --summary "$tmp/session.json" >"$tmp/daemon.out" 2>&1 &
 daemon_pid=$!
-send() { "$DOCKHIL" command "$@" --url "$URL" >>"$tmp/commands.out" 2>&1; }
+send() { "$DOCKHIL" command "$@" --rig-id virtual-rig --counter-file "$tmp/sender.counter" --url "$URL" >>"$tmp/commands.out" 2>&1; }
 if wait_for "$tmp/daemon.out" "tare -> ready" 240; then
   send arm --key "$tmp/other.key"                 # signed with another key: bad_mac
   send arm --key "$tmp/key" --corrupt-mac         # one bit flipped: bad_mac

@@ -51,8 +51,15 @@ struct TelemetryConfig {
 };
 
 struct CommandConfig {
-  std::string key_file;          ///< HMAC key (hex, mode 0600); "" = commands over LCM refused
+  std::string key_file;          ///< HMAC key (hex, mode 0600, owned by the daemon's user or root); "" = commands over LCM refused
   std::string channel = "DOCKHIL_COMMAND";
+  /// This rig's name, bound into every command's MAC (exec/command_auth.h): 1..64 printable
+  /// ASCII bytes, required when key_file is set. Optional key.
+  std::string rig_id;
+  /// Where the daemon keeps the last accepted command counter of each sender (file
+  /// command-counters); must exist when key_file is set. Optional key; dockhild --state-dir
+  /// overrides. The systemd unit's StateDirectory=dockhil makes the default.
+  std::string state_dir = "/var/lib/dockhil";
   bool auto_arm = false;         ///< arm by itself after the tare (CI, demos)
   bool auto_start = false;       ///< start by itself once armed
 };

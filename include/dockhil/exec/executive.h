@@ -99,7 +99,10 @@ class Executive {
 
   /// Thread-safe, lock-free: queued for the next tick.
   void command(Command c);
-  /// Thread-safe, lock-free: a command was refused by the verifier (reported by the next tick).
+  /// Thread-safe, lock-free: a command was refused (by the wire decoder or the verifier; reason
+  /// any CommandReject but kNone). Counted in the summary at the next tick and reported as a
+  /// `command_rejected` event: at most one per second of executive time, with the number refused
+  /// since the previous event and the last reason.
   void commandRejected(CommandReject reason);
   /// Thread-safe (signal handlers too): a safe stop (smooth return, then done); `quick` latches
   /// an operator fault with a quick stop at once.
@@ -188,6 +191,8 @@ class Executive {
   std::atomic<std::uint64_t> rejected_{0};
   std::atomic<int> last_reject_{0};
   std::uint64_t rejected_reported_ = 0;
+  static constexpr double kRejectedEventInterval_s = 1.0;  ///< at most one command_rejected event per interval
+  double rejected_event_t_ = -1e300;  ///< executive time of the last command_rejected event
   telemetry::TelemetrySample record_;
   RunSummary summary_;
 };

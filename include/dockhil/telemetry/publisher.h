@@ -29,6 +29,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -78,6 +79,12 @@ struct PublisherConfig {
   /// The publisher thread flushes the log at least this often while it runs (and always in
   /// stop() and at the end of processPending()): what a crash can lose.
   std::chrono::milliseconds log_flush_every{100};
+
+  /// Called on the publisher thread, with the reason, when the thread ends because of an
+  /// exception outside a drain (an exception inside one is counted in publish_errors and
+  /// publishing goes on). The thread has stopped publishing when it is called: the owner should
+  /// stop what feeds it (dockhild quick-stops the executive). Must not throw. Optional.
+  std::function<void(const char* what)> on_thread_failure{};
 };
 
 /// Counters since construction.
@@ -159,7 +166,8 @@ class Publisher {
   struct Impl;  // consumer side: LCM, message buffers, decimation, loop statistics
 
   std::size_t drain();
-  void run();
+  void run() noexcept;  ///< the thread: runLoop(), and what escapes it to on_thread_failure
+  void runLoop();
 
   PublisherConfig config_;
   SpscRing<TelemetrySample> samples_;
