@@ -5,6 +5,7 @@ option(DOCKHIL_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(DOCKHIL_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 option(DOCKHIL_WERROR "Treat compiler warnings as errors" OFF)
 option(DOCKHIL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DOCKHIL_FUZZ "Build the libFuzzer harnesses of test/fuzz (clang only; docs/fuzzing.md)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -50,6 +51,21 @@ if(DOCKHIL_SANITIZE)
   target_compile_options(dockhil_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(dockhil_options INTERFACE -fsanitize=address,undefined)
 endif()
+# Fuzzing: every dockhil library with ASan/UBSan and libFuzzer's coverage instrumentation
+# (fuzzer-no-link); the harnesses in test/fuzz add -fsanitize=fuzzer (libFuzzer's main). UBSan
+# does not recover, so undefined behaviour aborts and libFuzzer reports it.
+if(DOCKHIL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "DOCKHIL_FUZZ=ON needs clang with libFuzzer, but the C++ compiler is "
+                        "${CMAKE_CXX_COMPILER_ID} (${CMAKE_CXX_COMPILER}). Use the preset: "
+                        "cmake --preset fuzz (clang++-14; Debian packages clang-14, libclang-rt-14-dev, "
+                        "libfuzzer-14-dev, libomp-14-dev from tools/setup.sh), or "
+                        "-DCMAKE_CXX_COMPILER=clang++-14.")
+  endif()
+  target_compile_options(dockhil_options INTERFACE -fsanitize=address,undefined -fsanitize=fuzzer-no-link
+                                                   -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(dockhil_options INTERFACE -fsanitize=address,undefined)
+endif()
 
 add_subdirectory(lcmtypes)
 add_subdirectory(src)
@@ -59,6 +75,11 @@ if(DOCKHIL_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(test)
+endif()
+
+if(DOCKHIL_FUZZ)
+  enable_testing()
+  add_subdirectory(test/fuzz)
 endif()
 
 if(DOCKHIL_BUILD_BENCHMARKS)

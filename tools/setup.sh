@@ -27,6 +27,11 @@ PKGS=(
   # LCM tooling: Java types jar for lcm-spy (tools/lcm-spy.sh; default-jre for its window),
   # plots of lcm-logger logs (tools/plot_log.py).
   liblcm-java libjchart2d-java default-jdk-headless default-jre python3-matplotlib
+  # Fuzzing (CMake preset fuzz, test/fuzz, docs/fuzzing.md): Debian 12's clang (14) and its
+  # libFuzzer. The ASan/UBSan/fuzzer runtimes are in libclang-rt-14-dev, which clang-14 only
+  # recommends (skipped by --no-install-recommends): without it -fsanitize=fuzzer cannot link.
+  # libomp-14-dev: SUNDIALS' CMake config looks for OpenMP, which clang finds only with it.
+  clang clang-14 libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev
 )
 
 SUDO=""

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The test command: installs dependencies, builds with warnings as errors, runs every test suite:
-# first everything but the label vcan on the host, then the vcan-labelled tests with real
-# SocketCAN vcan0..vcan5 (natively, or in a QEMU guest when this kernel has no SocketCAN; see
-# docs/vcan.md). They run one after another: they share the buses. Exit status non-zero when
-# anything failed; both parts always run.
+# first everything but the label vcan on the host, then the libFuzzer harnesses (the `fuzz`
+# preset: clang, ASan/UBSan, each harness bounded by a run count; docs/fuzzing.md), then the
+# vcan-labelled tests with real SocketCAN vcan0..vcan5 (natively, or in a QEMU guest when this
+# kernel has no SocketCAN; see docs/vcan.md). They run one after another: the vcan tests share the
+# buses. Exit status non-zero when anything failed; every part always runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh
@@ -11,6 +12,13 @@ bash tools/build.sh ci
 
 rc=0
 ctest --preset ci -LE vcan -j "$(nproc)" || rc=1
+echo "test.sh: fuzz harnesses (preset fuzz, label fuzz; docs/fuzzing.md)"
+if bash tools/build.sh fuzz; then
+  ctest --preset fuzz -j "$(nproc)" --no-tests=error || rc=1
+else
+  echo "test.sh: the fuzz build failed" >&2
+  rc=1
+fi
 echo "test.sh: vcan-labelled tests (tools/with-vcan.sh)"
 bash tools/with-vcan.sh --ifaces vcan0,vcan1,vcan2,vcan3,vcan4,vcan5 -- \
   ctest --test-dir build/ci -L vcan --output-on-failure --no-tests=error || rc=1

@@ -51,14 +51,16 @@ using Isometry = Eigen::Isometry3d;
 struct ScannedJoint {
   std::string name;
   std::string type;
+  std::string parent;
   std::string child;
   bool has_limit = false;
   int line = 0;
 };
 
 /// Minimal, forgiving XML tag scanner: enough to find each <robot>-level <joint>'s name, type,
-/// <child link>, and whether it has a <limit>. Comments, processing instructions and declarations
-/// are skipped. Malformed input simply ends the scan; urdfdom reports the syntax error later.
+/// <parent link>, <child link>, and whether it has a <limit>. Comments, processing instructions
+/// and declarations are skipped. Malformed input simply ends the scan; urdfdom reports the syntax
+/// error later.
 std::vector<ScannedJoint> scanJoints(const std::string& xml) {
   std::vector<ScannedJoint> joints;
   std::vector<std::string> stack;
@@ -154,6 +156,7 @@ std::vector<ScannedJoint> scanJoints(const std::string& xml) {
       in_joint = true;
       joint_depth = stack.size();
     } else if (in_joint && stack.size() == joint_depth + 1) {
+      if (tag == "parent") current.parent = attrs["link"];
       if (tag == "child") current.child = attrs["link"];
       if (tag == "limit") current.has_limit = true;
     }
@@ -358,6 +361,22 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
     if ((j.type == "revolute" || j.type == "prismatic") && !j.has_limit) {
       rep.fail("joint '" + j.name + "' (" + j.type + ", line " + std::to_string(j.line) +
                ") has no <limit>; expected <limit lower=... upper=... effort=... velocity=...>");
+    }
+  }
+  // A joint whose child is its own ancestor (parent == child, or a loop of joints) is not a tree.
+  // urdfdom refuses such a file too ("no root link"), but leaks the links of the loop (they hold
+  // each other by shared_ptr; found by test/fuzz/fuzz_urdf), so refuse it before parsing.
+  for (const ScannedJoint& j : scanned) {
+    if (j.child.empty() || j.parent.empty()) continue;
+    std::string link = j.parent;
+    for (std::size_t step = 0; step <= scanned.size(); ++step) {
+      if (link == j.child) {
+        rep.fail("joint '" + j.name + "' (line " + std::to_string(j.line) + ") closes a loop: link '" + j.child +
+                 "' is its own ancestor; expected a tree (name loop closures in the config instead)");
+      }
+      const auto up = parent_of.find(link);
+      if (up == parent_of.end() || up->second->parent.empty()) break;
+      link = up->second->parent;
     }
   }
 

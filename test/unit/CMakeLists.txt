@@ -14,6 +14,8 @@ dockhil_add_test(NAME test_vrig SOURCES test_vrig.cpp LIBS dockhil::vrig dockhil
 dockhil_add_test(NAME test_records SOURCES test_records.cpp LIBS dockhil::records LABELS unit)
 dockhil_add_test(NAME test_telemetry SOURCES test_telemetry.cpp LIBS dockhil::telemetry LABELS unit)
 dockhil_add_test(NAME test_command_auth SOURCES test_command_auth.cpp LIBS dockhil::command_auth LABELS unit)
+# What the fuzz harnesses found in LCM's generated decoders, and the guard (test/fuzz/lcm_guard.h).
+dockhil_add_test(NAME test_lcm_decode_findings SOURCES test_lcm_decode_findings.cpp LIBS dockhil::lcmtypes LABELS unit)
 dockhil_add_test(NAME test_executive SOURCES test_executive.cpp LIBS dockhil::exec dockhil::hil dockhil::vrig dockhil::validation LABELS integration)
 dockhil_add_test(NAME test_loop_runner SOURCES test_loop_runner.cpp LIBS dockhil::exec dockhil::validation dockhil::vrig LABELS unit)
 

@@ -313,6 +313,21 @@ TEST(StewartUrdf, RejectsInvalidPlatformsNamingTheCulprit) {
        },
        same_closures,
        {"leg4_rod", "two parents", "bogus2"}},
+      {"self_parented_link",  // found by test/fuzz/fuzz_urdf: urdfdom leaks such a file's links
+       [](const std::string& t) {
+         return insertBeforeRobotEnd(t, "  <link name=\"loose\"/>\n  <joint name=\"self\" type=\"fixed\">\n"
+                                        "    <parent link=\"loose\"/>\n    <child link=\"loose\"/>\n  </joint>\n");
+       },
+       same_closures,
+       {"self", "loose", "own ancestor", "(line "}},
+      {"loop_of_joints",
+       [](const std::string& t) {
+         return insertBeforeRobotEnd(t, "  <link name=\"x\"/><link name=\"y\"/>\n"
+                                        "  <joint name=\"x_to_y\" type=\"fixed\"><parent link=\"x\"/><child link=\"y\"/></joint>\n"
+                                        "  <joint name=\"y_to_x\" type=\"fixed\"><parent link=\"y\"/><child link=\"x\"/></joint>\n");
+       },
+       same_closures,
+       {"x_to_y", "own ancestor"}},
       {"missing_limit", [](const std::string& t) { return removeElement(t, "leg3_slide", "limit"); }, same_closures,
        {"leg3_slide", "<limit"}},
       {"zero_velocity", [](const std::string& t) { return setAttr(t, "leg1_slide", "limit", "velocity", "0"); },
@@ -406,6 +421,25 @@ TEST(StewartUrdf, RejectsInvalidPlatformsNamingTheCulprit) {
     }
     std::filesystem::remove(path);
   }
+}
+
+// The fuzz finding (test/fuzz/fuzz_urdf; docs/fuzzing.md F3), well-formed: a fixed joint whose
+// parent is its child. urdfdom refuses the file but leaks its links (LeakSanitizer); the loader
+// refuses it before urdfdom parses, naming the joint.
+TEST(StewartUrdf, SelfParentedLinkIsRefusedBeforeUrdfdomParses) {
+  const std::string path = writeTemp("fuzz_self_parent",
+                                     "<robot name=\"r\"><link name=\"leg2_tip\"/><joint name=\"j\" type=\"fixed\">"
+                                     "<parent link=\"leg2_tip\"/><child link=\"leg2_tip\"/></joint></robot>\n");
+  try {
+    (void)loadStewartUrdf(path, referenceClosures());
+    ADD_FAILURE() << "accepted a self-parented link";
+  } catch (const GeometryError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("joint 'j' (line 1) closes a loop: link 'leg2_tip' is its own ancestor"), std::string::npos)
+        << msg;
+    EXPECT_EQ(msg.find("urdfdom"), std::string::npos) << "refused by urdfdom, not before it: " << msg;
+  }
+  std::filesystem::remove(path);
 }
 
 TEST(StewartUrdf, MissingFileIsNamed) {

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs one libFuzzer harness as a ctest (test/fuzz/CMakeLists.txt): bounded by a run count, seeded
+# from the repository's corpus (read only), new corpus entries, crash artifacts and temporary
+# files under the build tree. libFuzzer's exit status is the test's: any crash, leak, sanitizer
+# report, timeout or out-of-memory fails it. See docs/fuzzing.md.
+#
+# usage: run_fuzzer.sh HARNESS RUNS SEED_CORPUS_DIR WORK_DIR [libFuzzer flags...]
+set -uo pipefail
+bin=$1 runs=$2 seeds=$3 work=$4
+shift 4
+# Every run starts from the repository's seeds: what an earlier run found is dropped (libFuzzer
+# replays its whole corpus before the run count applies, so a growing corpus would make the test
+# ever slower). DOCKHIL_FUZZ_KEEP_CORPUS=1 keeps it, for long runs by hand (docs/fuzzing.md).
+if [ "${DOCKHIL_FUZZ_KEEP_CORPUS:-0}" != 1 ]; then rm -rf "$work/corpus" "$work/artifacts"; fi
+rm -rf "$work/tmp"
+mkdir -p "$work/corpus" "$work/artifacts" "$work/tmp"
+export TMPDIR="$work/tmp"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:strict_string_checks=1:check_initialization_order=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$(dirname "$0")/lsan.supp:print_suppressions=0}"
+# The first corpus directory is where libFuzzer writes what it finds: the build tree's. The
+# repository's seeds come second and are only read.
+name=$(basename "$bin")
+TIMEFORMAT="run_fuzzer: $name: $runs runs, wall %R s, cpu %U s user + %S s system"
+time "$bin" -runs="$runs" -timeout=30 -rss_limit_mb=2048 -print_final_stats=1 \
+  -artifact_prefix="$work/artifacts/" "$@" "$work/corpus" "$seeds"
+rc=$?
+if [ "$rc" -ne 0 ]; then
+  echo "run_fuzzer: $name FAILED (exit $rc); reproducer(s) in $work/artifacts/:" >&2
+  ls -l "$work/artifacts/" >&2
+  echo "run_fuzzer: replay one with: $bin $work/artifacts/<file>" >&2
+fi
+exit "$rc"
