@@ -18,6 +18,8 @@ dockhil_add_test(NAME test_command_wire SOURCES test_command_wire.cpp LIBS dockh
 # dockhild's command thread over LCM memq:// (raw bytes -> decoder -> verifier -> target), its
 # thread-failure path, and the config's command keys.
 dockhil_add_test(NAME test_command_listener SOURCES test_command_listener.cpp LIBS dockhil_daemon_commands LABELS unit)
+# What the fuzz harnesses found in LCM's generated decoders, and the guard (test/fuzz/lcm_guard.h).
+dockhil_add_test(NAME test_lcm_decode_findings SOURCES test_lcm_decode_findings.cpp LIBS dockhil::lcmtypes LABELS unit)
 dockhil_add_test(NAME test_executive SOURCES test_executive.cpp LIBS dockhil::exec dockhil::hil dockhil::vrig dockhil::validation LABELS integration)
 # The safety monitor against hand-computed references, and its faults through the CAN rig.
 dockhil_add_test(NAME test_safety SOURCES test_safety.cpp LIBS dockhil::exec dockhil::hil dockhil::vrig LABELS unit)
