@@ -1,9 +1,27 @@
 /// @file spacecraft_dynamics.cpp
 /// Two-body Newton–Euler dynamics (seed 002, eqs. 3–8) integrated with CVODE (Adams–Moulton,
 /// fixed-point corrector). All CVODE memory is created in the constructor; step() only reuses it.
+///
+/// Every step is a restart (docs/performance.md). The zero-order-hold wrench jumps at every tick,
+/// so the multistep history of the last tick belongs to another right-hand side and CVODE has to
+/// start again at order 1 (CVodeReInit). Restarted on the state y itself, order 1 needs 5-8 tiny
+/// steps per 1 ms tick. Instead each tick integrates the deviation of y from the tick's own Taylor
+/// polynomial P(t) = y_k + tau f_k + tau^2/2 s_k + tau^3/6 c_k (tau = t - t_k, f_k = f(y_k, w);
+/// s_k ~ y'' and c_k ~ y''' from two more evaluations of f, below): CVODE solves the exact IVP
+///     z' = f(P(t) + z, w) - P'(t),   z(t_k) = 0,   y = P + z,
+/// whose solution is O(tau^4), so the order-1 start passes its error test with the whole tick as
+/// one step. P only has to be close: its errors go into z, which CVODE integrates under the usual
+/// error weights of y = P + z (a user weight function), i.e. the error control of integrating y.
+/// An unchanged wrench restarts too (one code path and one cost per tick; the quaternions are
+/// renormalised at each restart for free).
+///
+/// DynamicsOptions::taylor_restart = false keeps the plain scheme for reference runs: CVODE on y
+/// itself, restarted (with its own first step) only when the wrench changes or a quaternion was
+/// renormalised, its history kept otherwise.
 
 #include "dockhil/model/spacecraft_dynamics.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -29,10 +47,16 @@ constexpr int kRate = 10;
 constexpr int kBodySize = 13;
 constexpr int kStateSize = 2 * kBodySize;
 
-// Quaternion norm drift tolerated before the state is renormalised (and CVODE restarted).
+// Quaternion norm drift tolerated before the state is renormalised (at the next restart).
 constexpr double kQuatNormTol = 1e-12;
 // Relative asymmetry tolerated in a user inertia (round-off of R D R^T products).
 constexpr double kInertiaSymTol = 1e-9;
+// Taylor base: s_k = (f(y_k + eps f_k) - f_k) / eps along the tangent (eps a time far below the
+// dynamics' time scales, far above the rounding level of f), then c_k from f at the end of the
+// tick along the quadratic, c_k = 2 (f(y_k + dt f_k + dt^2/2 s_k) - f_k - dt s_k) / dt^2: P' then
+// matches f at both ends of the tick, which keeps z' small over the whole tick (2-3x less error
+// than c_k from a short difference). Errors of s_k and c_k only make z larger, never y wrong.
+constexpr double kTaylorEpsS = 1e-7;
 
 using State = std::array<double, kStateSize>;
 
@@ -143,11 +167,6 @@ BodyModel validateBody(const BodyParams& p, const char* body) {
   return m;
 }
 
-bool sameWrench(const Wrench& a, const Wrench& b) {
-  // Exact comparison on purpose: any change is an input discontinuity for the multistep method.
-  return a.force_N == b.force_N && a.torque_Nm == b.torque_Nm;
-}
-
 }  // namespace
 
 struct SpacecraftPair::Impl {
@@ -157,17 +176,23 @@ struct SpacecraftPair::Impl {
 
   SUNContext ctx = nullptr;
   void* cvode = nullptr;
-  N_Vector y = nullptr;
+  N_Vector z = nullptr;  ///< CVODE's state: the deviation z = y - P of the current tick
   SUNNonlinearSolver nls = nullptr;
 
   double t = 0.0;
-  Wrench wrench;            ///< last applied contact wrench (active, in A, about A)
-  bool need_reinit = false;  ///< CVODE history invalid (renormalisation / failure)
-  State saved{};            ///< state at the start of the current step, restored on failure
+  State y{};      ///< the state at t (both bodies)
+  Wrench wrench;  ///< last applied contact wrench (active, in A, about A)
+  bool need_restart = true;  ///< plain scheme: the CVODE history is invalid (reset, renormalisation, failure)
 
-  // Counters of CVODE runs already closed by a ReInit (CVODE resets its own counters there).
+  // The current tick's Taylor polynomial P(t) = base_y + tau base_f + tau^2/2 base_s + tau^3/6 base_c.
+  double base_t = 0.0;
+  State base_y{}, base_f{}, base_s{}, base_c{}, scratch{};
+  double h_next = 0.0;  ///< CVODE's next step size at the end of the last tick (the next h0)
+
+  // Steps of CVODE runs already closed by a ReInit (CVODE resets its own counters there), every
+  // evaluation of f (CVODE's and the Taylor bases'), restarts.
   long steps_done = 0;
-  long rhs_done = 0;
+  long f_evals = 0;
   long reinits = 0;
 
   char last_error[512] = {0};
@@ -179,22 +204,22 @@ struct SpacecraftPair::Impl {
         o.max_steps_per_tick <= 0) {
       throw DynamicsError("SpacecraftPair: options need rel_tol > 0, abs_tol >= 0, max_steps_per_tick > 0");
     }
+    y[kQuat] = 1.0;
+    y[kBodySize + kQuat] = 1.0;
+    base_y = y;
     try {
       check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create");
-      y = N_VNew_Serial(kStateSize, ctx);
-      if (y == nullptr) throw DynamicsError("SpacecraftPair: N_VNew_Serial failed");
-      N_VConst(0.0, y);
-      double* yd = N_VGetArrayPointer(y);
-      yd[kQuat] = 1.0;
-      yd[kBodySize + kQuat] = 1.0;
+      z = N_VNew_Serial(kStateSize, ctx);
+      if (z == nullptr) throw DynamicsError("SpacecraftPair: N_VNew_Serial failed");
+      N_VConst(0.0, z);
       cvode = CVodeCreate(CV_ADAMS, ctx);
       if (cvode == nullptr) throw DynamicsError("SpacecraftPair: CVodeCreate failed");
       check(CVodeSetErrHandlerFn(cvode, &Impl::errHandler, this), "CVodeSetErrHandlerFn");
-      check(CVodeInit(cvode, &Impl::rhs, 0.0, y), "CVodeInit");
+      check(CVodeInit(cvode, &Impl::rhs, 0.0, z), "CVodeInit");
       check(CVodeSetUserData(cvode, this), "CVodeSetUserData");
-      check(CVodeSStolerances(cvode, o.rel_tol, o.abs_tol), "CVodeSStolerances");
+      check(CVodeWFtolerances(cvode, &Impl::errorWeights), "CVodeWFtolerances");
       check(CVodeSetMaxNumSteps(cvode, o.max_steps_per_tick), "CVodeSetMaxNumSteps");
-      nls = SUNNonlinSol_FixedPoint(y, 0, ctx);
+      nls = SUNNonlinSol_FixedPoint(z, 0, ctx);
       if (nls == nullptr) throw DynamicsError("SpacecraftPair: SUNNonlinSol_FixedPoint failed");
       check(CVodeSetNonlinearSolver(cvode, nls), "CVodeSetNonlinearSolver");
     } catch (...) {
@@ -210,11 +235,11 @@ struct SpacecraftPair::Impl {
   void release() noexcept {
     if (cvode != nullptr) CVodeFree(&cvode);
     if (nls != nullptr) SUNNonlinSolFree(nls);
-    if (y != nullptr) N_VDestroy(y);
+    if (z != nullptr) N_VDestroy(z);
     if (ctx != nullptr) SUNContext_Free(&ctx);
     cvode = nullptr;
     nls = nullptr;
-    y = nullptr;
+    z = nullptr;
     ctx = nullptr;
   }
 
@@ -255,42 +280,112 @@ struct SpacecraftPair::Impl {
     bodyDerivative(body2, k2, -f_I + k2.R * body2.thrust, k2.R.transpose() * m2_I, dy + kBodySize);
   }
 
-  static int rhs(sunrealtype /*t*/, N_Vector yv, N_Vector ydot, void* data) {
-    const auto* self = static_cast<const Impl*>(data);
-    const double* yd = N_VGetArrayPointer(yv);
-    double* dd = N_VGetArrayPointer(ydot);
-    self->derivative(yd, self->wrench, dd);
+  /// y = P(t) + z of the current IVP.
+  void stateAt(double tt, const double* zv, double* out) const noexcept {
+    const double tau = tt - base_t;
     for (int i = 0; i < kStateSize; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      out[i] = base_y[u] + tau * (base_f[u] + tau * (0.5 * base_s[u] + tau * (base_c[u] / 6.0))) + zv[i];
+    }
+  }
+
+  static int rhs(sunrealtype tt, N_Vector zv, N_Vector zdot, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    const double* zd = N_VGetArrayPointer(zv);
+    double* dd = N_VGetArrayPointer(zdot);
+    if (self->options.taylor_restart && tt == self->base_t && atBase(zd)) {
+      // z'(t_k) = f(y_k) - f_k = 0 exactly: CVODE's first call after a restart needs no f.
+      for (int i = 0; i < kStateSize; ++i) dd[i] = 0.0;
+      return 0;
+    }
+    double* yv = self->scratch.data();
+    self->stateAt(tt, zd, yv);
+    self->derivative(yv, self->wrench, dd);
+    ++self->f_evals;
+    const double tau = tt - self->base_t;
+    for (int i = 0; i < kStateSize; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      dd[i] -= self->base_f[u] + tau * (self->base_s[u] + tau * (0.5 * self->base_c[u]));  // z' = f(P + z) - P'
       if (!std::isfinite(dd[i])) return 1;  // recoverable: CVODE retries with a smaller step
     }
     return 0;
   }
 
-  void reinit() {
-    check(reinitNoThrow(), "CVodeReInit");
-  }
-
-  int reinitNoThrow() noexcept {
-    long nst = 0;
-    long nfe = 0;
-    CVodeGetNumSteps(cvode, &nst);
-    CVodeGetNumRhsEvals(cvode, &nfe);
-    steps_done += nst;
-    rhs_done += nfe;
-    const int flag = CVodeReInit(cvode, t, y);
-    if (flag >= 0) {
-      ++reinits;
-      need_reinit = false;
+  static bool atBase(const double* zd) noexcept {
+    for (int i = 0; i < kStateSize; ++i) {
+      if (zd[i] != 0.0) return false;
     }
-    return flag;
+    return true;
   }
 
-  /// Renormalises both quaternions if they drifted; returns true if the state was changed.
-  bool renormalise() {
-    double* yd = N_VGetArrayPointer(y);
+  /// CVODE's own weights 1 / (rtol |y_i| + atol) of y = P + z: the error test is that of y.
+  static int errorWeights(N_Vector zv, N_Vector ewt, void* data) {
+    auto* self = static_cast<Impl*>(data);
+    sunrealtype tc = self->base_t;
+    CVodeGetCurrentTime(self->cvode, &tc);
+    double* yv = self->scratch.data();
+    self->stateAt(tc, N_VGetArrayPointer(zv), yv);
+    double* w = N_VGetArrayPointer(ewt);
+    for (int i = 0; i < kStateSize; ++i) {
+      const double tol = self->options.rel_tol * std::abs(yv[i]) + self->options.abs_tol;
+      if (!(tol > 0.0)) return -1;
+      w[i] = 1.0 / tol;
+    }
+    return 0;
+  }
+
+  /// Starts the tick's IVP at (t, y) for the current wrench: Taylor base, z = 0, CVODE restarted
+  /// with the step size the last tick ended with (at most dt). The plain scheme: P = 0, z = y,
+  /// CVODE's own first step.
+  int restart(double dt) noexcept {
+    long nst = 0;
+    CVodeGetNumSteps(cvode, &nst);
+    steps_done += nst;
+    base_t = t;
+    if (!options.taylor_restart) {
+      base_y.fill(0.0);
+      base_f.fill(0.0);
+      base_s.fill(0.0);
+      base_c.fill(0.0);
+      double* zd = N_VGetArrayPointer(z);
+      for (std::size_t i = 0; i < y.size(); ++i) zd[i] = y[i];
+      return reinit(0.0);
+    }
+    base_y = y;
+    base_c.fill(0.0);
+    derivative(base_y.data(), wrench, base_f.data());
+    for (std::size_t i = 0; i < base_y.size(); ++i) scratch[i] = base_y[i] + kTaylorEpsS * base_f[i];
+    derivative(scratch.data(), wrench, base_s.data());
+    for (std::size_t i = 0; i < base_y.size(); ++i) base_s[i] = (base_s[i] - base_f[i]) / kTaylorEpsS;
+    for (std::size_t i = 0; i < base_y.size(); ++i) scratch[i] = base_y[i] + dt * (base_f[i] + 0.5 * dt * base_s[i]);
+    derivative(scratch.data(), wrench, base_c.data());
+    bool finite = true;
+    for (std::size_t i = 0; i < base_y.size(); ++i) {
+      base_c[i] = 2.0 * (base_c[i] - base_f[i] - dt * base_s[i]) / (dt * dt);
+      finite = finite && std::isfinite(base_c[i]) && std::isfinite(base_s[i]);
+    }
+    if (!finite) {  // a long dt far from any polynomial: fall back to the tangent (z takes the rest)
+      base_s.fill(0.0);
+      base_c.fill(0.0);
+    }
+    f_evals += 3;
+    N_VConst(0.0, z);
+    return reinit(h_next > 0.0 ? std::min(h_next, dt) : dt);
+  }
+
+  int reinit(double h0) noexcept {
+    const int flag = CVodeReInit(cvode, t, z);
+    if (flag < 0) return flag;
+    ++reinits;
+    need_restart = false;
+    return CVodeSetInitStep(cvode, h0);
+  }
+
+  /// Renormalises both quaternions of y if they drifted; true if the state was changed.
+  bool renormalise() noexcept {
     bool changed = false;
     for (int b = 0; b < 2; ++b) {
-      double* q = yd + b * kBodySize + kQuat;
+      double* q = y.data() + b * kBodySize + kQuat;
       const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
       if (std::abs(n - 1.0) > kQuatNormTol) {
         for (int i = 0; i < 4; ++i) q[i] /= n;
@@ -312,32 +407,31 @@ struct SpacecraftPair::Impl {
       return StepStatus::kNonFiniteInput;
     }
     last_error[0] = '\0';
-    double* yd = N_VGetArrayPointer(y);
-    for (int i = 0; i < kStateSize; ++i) saved[static_cast<std::size_t>(i)] = yd[i];
     const Wrench saved_wrench = wrench;
-
-    if (!sameWrench(w, wrench)) {
-      wrench = w;
-      need_reinit = true;  // zero-order-hold input jumps: restart the multistep history
-    }
+    // Exact comparison on purpose: any change is an input discontinuity for the multistep method.
+    if (w.force_N != wrench.force_N || w.torque_Nm != wrench.torque_Nm) need_restart = true;
+    wrench = w;
     int flag = 0;
-    if (need_reinit) flag = reinitNoThrow();
-
+    if (options.taylor_restart || need_restart) flag = restart(dt);
     const double t_out = t + dt;
     if (flag >= 0) flag = CVodeSetStopTime(cvode, t_out);
     sunrealtype t_ret = t;
-    if (flag >= 0) flag = CVode(cvode, t_out, y, &t_ret, CV_NORMAL);
+    if (flag >= 0) flag = CVode(cvode, t_out, z, &t_ret, CV_NORMAL);
     if (flag < 0) {
-      // Leave the pair exactly as it was before the failed step; the text goes to a fixed buffer.
+      // Leave the pair exactly as it was before the failed step (y is only written on success);
+      // the text goes to a fixed buffer.
       std::snprintf(step_error, sizeof step_error, "SpacecraftPair: CVode failed with %s (%d) at t = %.9g s%s%s",
                     flagName(flag), flag, static_cast<double>(t_ret), last_error[0] != '\0' ? ": " : "", last_error);
-      for (int i = 0; i < kStateSize; ++i) yd[i] = saved[static_cast<std::size_t>(i)];
       wrench = saved_wrench;
-      need_reinit = true;
+      h_next = 0.0;
+      need_restart = true;
       return StepStatus::kSolverFailure;
     }
     t = t_out;  // CVODE returns exactly at tstop
-    if (renormalise()) need_reinit = true;
+    stateAt(t, N_VGetArrayPointer(z), y.data());
+    if (renormalise()) need_restart = true;
+    sunrealtype h = 0.0;
+    if (CVodeGetCurrentStep(cvode, &h) >= 0 && std::isfinite(h) && h > 0.0) h_next = h;
     step_error[0] = '\0';
     return StepStatus::kOk;
   }
@@ -369,20 +463,27 @@ struct SpacecraftPair::Impl {
     if (!std::isfinite(t0)) throw DynamicsError("SpacecraftPair::reset: time is not finite");
     if (!finite(a)) throw DynamicsError("SpacecraftPair::reset: active state is not finite (or zero quaternion)");
     if (!finite(p)) throw DynamicsError("SpacecraftPair::reset: passive state is not finite (or zero quaternion)");
-    double* yd = N_VGetArrayPointer(y);
-    encode(a, yd);
-    encode(p, yd + kBodySize);
+    encode(a, y.data());
+    encode(p, y.data() + kBodySize);
     t = t0;
     wrench = Wrench{};
-    check(CVodeReInit(cvode, t, y), "CVodeReInit");  // also zeroes CVODE's counters
-    need_reinit = false;
+    // Every step restarts CVODE at its own (t, y); this ReInit only zeroes CVODE's counters.
+    base_t = t0;
+    base_y = y;
+    base_f.fill(0.0);
+    base_s.fill(0.0);
+    base_c.fill(0.0);
+    N_VConst(0.0, z);
+    check(CVodeReInit(cvode, t, z), "CVodeReInit");
+    need_restart = true;
+    h_next = 0.0;
     steps_done = 0;
-    rhs_done = 0;
+    f_evals = 0;
     reinits = 0;
   }
 
   [[nodiscard]] RelativeState relative() const {
-    const double* yd = N_VGetArrayPointer(y);
+    const double* yd = y.data();
     State dy{};
     derivative(yd, wrench, dy.data());
     const BodyKin k1 = decode(yd);
@@ -414,7 +515,7 @@ struct SpacecraftPair::Impl {
   }
 
   [[nodiscard]] Pose portInInertial(int b) const {
-    const BodyKin k = decode(N_VGetArrayPointer(y) + b * kBodySize);
+    const BodyKin k = decode(y.data() + b * kBodySize);
     return Pose{k.r, k.q} * (b == 0 ? params1.port_in_body : params2.port_in_body);
   }
 };
@@ -444,8 +545,8 @@ const char* toString(StepStatus s) noexcept {
 }
 
 double SpacecraftPair::time() const { return impl_->t; }
-BodyState SpacecraftPair::active() const { return toBodyState(N_VGetArrayPointer(impl_->y)); }
-BodyState SpacecraftPair::passive() const { return toBodyState(N_VGetArrayPointer(impl_->y) + kBodySize); }
+BodyState SpacecraftPair::active() const { return toBodyState(impl_->y.data()); }
+BodyState SpacecraftPair::passive() const { return toBodyState(impl_->y.data() + kBodySize); }
 const BodyParams& SpacecraftPair::activeParams() const { return impl_->params1; }
 const BodyParams& SpacecraftPair::passiveParams() const { return impl_->params2; }
 RelativeState SpacecraftPair::relative() const { return impl_->relative(); }
@@ -459,7 +560,7 @@ Vec3 SpacecraftPair::linearMomentum() const {
 }
 
 Vec3 SpacecraftPair::angularMomentum() const {
-  const double* yd = N_VGetArrayPointer(impl_->y);
+  const double* yd = impl_->y.data();
   Vec3 h = Vec3::Zero();
   for (int b = 0; b < 2; ++b) {
     const BodyModel& m = b == 0 ? impl_->body1 : impl_->body2;
@@ -470,7 +571,7 @@ Vec3 SpacecraftPair::angularMomentum() const {
 }
 
 double SpacecraftPair::kineticEnergy() const {
-  const double* yd = N_VGetArrayPointer(impl_->y);
+  const double* yd = impl_->y.data();
   double e = 0.0;
   for (int b = 0; b < 2; ++b) {
     const BodyModel& m = b == 0 ? impl_->body1 : impl_->body2;
@@ -482,10 +583,8 @@ double SpacecraftPair::kineticEnergy() const {
 
 DynamicsStats SpacecraftPair::stats() const {
   long nst = 0;
-  long nfe = 0;
   CVodeGetNumSteps(impl_->cvode, &nst);
-  CVodeGetNumRhsEvals(impl_->cvode, &nfe);
-  return {impl_->steps_done + nst, impl_->rhs_done + nfe, impl_->reinits};
+  return {impl_->steps_done + nst, impl_->f_evals, impl_->reinits};
 }
 
 }  // namespace dockhil::model

@@ -1,6 +1,7 @@
 /// @file test_dynamics.cpp
 /// SpacecraftPair against independent references: conservation laws, closed-form motion, finite
-/// differences of the relative pose, parameter validation and a no-allocation check of step().
+/// differences of the relative pose, a contact trajectory against a tight-tolerance run of the
+/// plain CVODE scheme, parameter validation and a no-allocation check of step().
 
 #include <gtest/gtest.h>
 
@@ -13,6 +14,7 @@
 #include <limits>
 #include <new>
 #include <string>
+#include <vector>
 
 #include "dockhil/model/spacecraft_dynamics.h"
 
@@ -251,7 +253,7 @@ TEST(SpacecraftPair, InternalWrenchConservesMomentum) {
   double max_dh = 0.0;
   double max_qn = 0.0;
   // 1 s: with the default tolerances and a restart every tick the angular momentum drifts by
-  // ~5e-10 relative per simulated second (integration error, scales with rel_tol).
+  // ~2e-10 relative per simulated second (integration error; ~5e-10 with the plain scheme).
   const int n = 1000;
   for (int i = 0; i < n; ++i) {
     pair.step(kDt, contactWrench(pair.time()));
@@ -276,6 +278,109 @@ TEST(SpacecraftPair, InternalWrenchConservesMomentum) {
   EXPECT_EQ(st.reinits, n);  // the wrench changes on every tick
   std::printf("[ info     ] contact: dp/scale %.2e dh/scale %.2e; %.2f steps/tick, %.2f rhs/tick\n",
               max_dp / lin_scale, max_dh / ang_scale, double(st.steps) / n, double(st.rhs_evals) / n);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2b. Accuracy of the contact trajectory: the default settings (Taylor restart every tick, rtol
+//     1e-11) against a reference at rtol 1e-12 of the plain scheme (CVODE on the state itself,
+//     restarted at every wrench jump: no Taylor polynomial in the reference), tick by tick. Positive
+//     controls: a correct integrator at a loose tolerance, and two zero-order-hold timing errors
+//     (the wrench one tick late, or sampled at mid-tick), must all miss the same tolerance.
+struct Trajectory {
+  std::vector<BodyState> a, p;
+  DynamicsStats stats;
+};
+
+/// `lag_ticks`/`sample_offset`: where the per-tick wrench is sampled (0, 0 is correct).
+Trajectory contactTrajectory(const DynamicsOptions& opts, int ticks, int lag_ticks = 0, double sample_offset = 0.0) {
+  const Scenario s = contactScenario();
+  SpacecraftPair pair(s.a, s.p, opts);
+  pair.reset(0.0, s.sa, s.sp);
+  Trajectory tr;
+  for (int i = 0; i < ticks; ++i) {
+    const double t_sample = std::max(0.0, pair.time() - lag_ticks * kDt) + sample_offset * kDt;
+    EXPECT_EQ(pair.step(kDt, contactWrench(t_sample)), StepStatus::kOk);
+    tr.a.push_back(pair.active());
+    tr.p.push_back(pair.passive());
+  }
+  tr.stats = pair.stats();
+  return tr;
+}
+
+/// Largest deviation over the run, per quantity relative to its largest value in the reference
+/// (attitude: the angle between the two attitudes, rad).
+double trajectoryError(const Trajectory& x, const Trajectory& ref) {
+  double r_scale = 0.0, v_scale = 0.0, w_scale = 0.0;
+  for (std::size_t i = 0; i < ref.a.size(); ++i) {
+    for (const BodyState* b : {&ref.a[i], &ref.p[i]}) {
+      r_scale = std::max(r_scale, b->position_m.norm());
+      v_scale = std::max(v_scale, b->velocity_mps.norm());
+      w_scale = std::max(w_scale, b->rate_radps.norm());
+    }
+  }
+  double e = 0.0;
+  for (std::size_t i = 0; i < ref.a.size(); ++i) {
+    for (int body = 0; body < 2; ++body) {
+      const BodyState& u = body == 0 ? x.a[i] : x.p[i];
+      const BodyState& r = body == 0 ? ref.a[i] : ref.p[i];
+      e = std::max({e, (u.position_m - r.position_m).norm() / r_scale, (u.velocity_mps - r.velocity_mps).norm() / v_scale,
+                    u.attitude.angularDistance(r.attitude), (u.rate_radps - r.rate_radps).norm() / w_scale});
+    }
+  }
+  return e;
+}
+
+TEST(SpacecraftPair, ContactTrajectoryMatchesATightTolerancePlainReference) {
+  const int n = 1000;  // 1 s of 1 ms ticks, the wrench changing every tick
+  DynamicsOptions tight;
+  tight.rel_tol = 1e-12;
+  tight.abs_tol = 1e-14;
+  DynamicsOptions tight_plain = tight;
+  tight_plain.taylor_restart = false;
+  const Trajectory ref = contactTrajectory(tight_plain, n);
+
+  // The accurate integrator errs by ~3e-10 here (the plain scheme at the default tolerance by
+  // ~2e-9); the broken ones by 1e-6 and more.
+  constexpr double kTol = 1e-8;
+  const double e_default = trajectoryError(contactTrajectory(DynamicsOptions{}, n), ref);
+  const double e_tight = trajectoryError(contactTrajectory(tight, n), ref);
+  DynamicsOptions plain;
+  plain.taylor_restart = false;
+  const double e_plain = trajectoryError(contactTrajectory(plain, n), ref);
+  EXPECT_LE(e_default, kTol);
+  EXPECT_LE(e_tight, kTol);
+  EXPECT_LE(e_plain, kTol);
+
+  DynamicsOptions loose;
+  loose.rel_tol = 1e-6;
+  loose.abs_tol = 1e-8;
+  loose.taylor_restart = false;
+  const double e_loose = trajectoryError(contactTrajectory(loose, n), ref);
+  const double e_late = trajectoryError(contactTrajectory(DynamicsOptions{}, n, 1), ref);
+  const double e_mid = trajectoryError(contactTrajectory(DynamicsOptions{}, n, 0, 0.5), ref);
+  EXPECT_GT(e_loose, kTol);
+  EXPECT_GT(e_late, kTol);
+  EXPECT_GT(e_mid, kTol);
+  std::printf("[ info     ] contact trajectory vs plain rtol 1e-12: default %.2e, Taylor 1e-12 %.2e, plain default "
+              "%.2e; controls: plain rtol 1e-6 %.2e, wrench a tick late %.2e, sampled mid-tick %.2e\n",
+              e_default, e_tight, e_plain, e_loose, e_late, e_mid);
+}
+
+// The work per tick that makes the step cheap: one CVODE step and four evaluations of f per 1 ms
+// tick on the contact scenario at the default tolerance (counts, not times; the plain scheme
+// needs ~8 steps and ~18 evaluations).
+TEST(SpacecraftPair, TaylorRestartTakesOneStepPerContactTick) {
+  const int n = 1000;
+  const DynamicsStats st = contactTrajectory(DynamicsOptions{}, n).stats;
+  EXPECT_EQ(st.reinits, n);
+  EXPECT_LE(static_cast<double>(st.steps) / n, 1.2);
+  EXPECT_LE(static_cast<double>(st.rhs_evals) / n, 5.0);
+  DynamicsOptions plain;
+  plain.taylor_restart = false;
+  const DynamicsStats sp = contactTrajectory(plain, n).stats;
+  EXPECT_GE(static_cast<double>(sp.steps) / n, 4.0);  // the control: order-1 restarts on y
+  std::printf("[ info     ] per tick: Taylor %.2f steps %.2f f; plain %.2f steps %.2f f\n", double(st.steps) / n,
+              double(st.rhs_evals) / n, double(sp.steps) / n, double(sp.rhs_evals) / n);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -542,18 +647,25 @@ TEST(SpacecraftPair, StepDoesNotAllocate) {
   SpacecraftPair pair(s.a, s.p);
   pair.reset(0.0, s.sa, s.sp);
   pair.step(kDt, contactWrench(0.0));  // warm-up outside the counted region
+  DynamicsOptions plain_opts;
+  plain_opts.taylor_restart = false;
+  SpacecraftPair plain(s.a, s.p, plain_opts);  // the reference scheme, same rule
+  plain.reset(0.0, s.sa, s.sp);
+  plain.step(kDt, contactWrench(0.0));
 
   double sink = 0.0;
   g_allocs.store(0);
   g_count_allocs.store(true);
-  for (int i = 0; i < 1000; ++i) {
-    pair.step(kDt, contactWrench(pair.time()));  // changes every tick: ReInit each time
+  for (SpacecraftPair* q : {&pair, &plain}) {
+    for (int i = 0; i < 1000; ++i) {
+      q->step(kDt, contactWrench(q->time()));  // changes every tick: a restart each time
+    }
+    for (int i = 0; i < 200; ++i) q->step(kDt, Wrench{});  // constant input (the plain scheme continues)
+    q->reset(q->time(), q->active(), q->passive());
+    q->step(kDt, contactWrench(0.5));
+    const RelativeState rel = q->relative();
+    sink += rel.accel_in_A.linear_mps2.x() + static_cast<double>(q->stats().steps) + q->kineticEnergy();
   }
-  for (int i = 0; i < 200; ++i) pair.step(kDt, Wrench{});  // constant input: history continues
-  pair.reset(pair.time(), pair.active(), pair.passive());
-  pair.step(kDt, contactWrench(0.5));
-  const RelativeState rel = pair.relative();
-  sink += rel.accel_in_A.linear_mps2.x() + static_cast<double>(pair.stats().steps) + pair.kineticEnergy();
   g_count_allocs.store(false);
   EXPECT_EQ(g_allocs.load(), 0) << "allocations during step()";
   EXPECT_TRUE(std::isfinite(sink));

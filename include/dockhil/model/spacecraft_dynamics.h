@@ -44,18 +44,24 @@ struct RelativeState {
   Accel accel_in_A;
 };
 
-/// Solver settings. Tolerances are relative/absolute on the CVODE state (SI).
+/// Solver settings. Tolerances are relative/absolute on the state (SI), CVODE's usual error
+/// weights 1 / (rel_tol |y_i| + abs_tol).
 struct DynamicsOptions {
   double rel_tol = 1e-11;
   double abs_tol = 1e-13;
   long max_steps_per_tick = 5000;
+  /// true: every step restarts CVODE on the deviation from the tick's Taylor polynomial (one
+  /// order-1 step per tick where the tolerance allows; docs/performance.md). false: the plain
+  /// scheme, CVODE on the state itself, restarted when the wrench changes (several small steps
+  /// per tick) and continued while it does not; an independent reference for tests and benchmarks.
+  bool taylor_restart = true;
 };
 
 /// Solver work counters since the last reset.
 struct DynamicsStats {
-  long steps = 0;
-  long rhs_evals = 0;
-  long reinits = 0;
+  long steps = 0;      ///< CVODE steps
+  long rhs_evals = 0;  ///< evaluations of the right-hand side f (CVODE's and the Taylor bases')
+  long reinits = 0;    ///< CVODE restarts
 };
 
 /// Outcome of one SpacecraftPair::step (the tick path reports failures as values, never throws).
@@ -88,10 +94,11 @@ class SpacecraftPair {
   /// Sets time and states (not real-time safe only in that it reinitialises CVODE; no allocation).
   void reset(double t_s, const BodyState& active, const BodyState& passive);
 
-  /// Advances exactly dt_s with the contact wrench held constant over the step (zero-order hold).
-  /// A change of input restarts the multistep history (CVodeReInit). Real-time safe: no
-  /// allocation, never throws. On any status but kOk the pair is left exactly as before the call
-  /// and stepError() says why (with the CVODE flag and time).
+  /// Advances exactly dt_s with the contact wrench held constant over the step (zero-order hold):
+  /// a new initial-value problem from the current state, so the held wrench is exact (CVODE
+  /// restarted, see DynamicsOptions::taylor_restart). Real-time safe: no allocation, never
+  /// throws. On any status but kOk the pair is left exactly as before the call and stepError()
+  /// says why (with the CVODE flag and time).
   StepStatus step(double dt_s, const Wrench& contact_on_active_in_A) noexcept;
   /// Text of the last failed step() (fixed buffer, valid until the next step()); "" after kOk.
   [[nodiscard]] const char* stepError() const noexcept;
