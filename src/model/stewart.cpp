@@ -21,6 +21,12 @@ namespace {
 constexpr double kMaxStepTranslationM = 0.25;
 constexpr double kMaxStepRotationRad = 0.25;
 
+/// FkTracker: chord steps allowed before Newton takes over, the contraction a chord step must
+/// reach to go on (else Newton), and the chord steps after which the Jacobian is refreshed.
+constexpr int kMaxChordSteps = 6;
+constexpr double kChordContraction = 0.3;
+constexpr int kRefreshAfterChordSteps = 2;
+
 /// Unit quaternion as a rotation matrix; a non-unit (but finite, non-zero) quaternion is
 /// normalised first so that callers' rounding drift never scales leg lengths.
 Mat3 rotationOf(const Quat& q) { return q.normalized().toRotationMatrix(); }
@@ -40,6 +46,42 @@ void legLengthsAndJacobian(const StewartGeometry& g, const Vec3& p, const Mat3& 
       jacobian->block<1, 3>(i, 3) = rb.cross(n).transpose();
     }
   }
+}
+
+/// The Newton/chord update of a pose by delta = [dp; dw] (w in the base frame, from the left),
+/// with the step limits that keep a poor guess out of the mirrored assembly mode.
+void applyStep(Vec6 delta, Vec3& p, Quat& q) {
+  const double scale = std::min({1.0, kMaxStepTranslationM / std::max(delta.head<3>().norm(), 1e-300),
+                                 kMaxStepRotationRad / std::max(delta.tail<3>().norm(), 1e-300)});
+  delta *= scale;
+  p += delta.head<3>();
+  q = (quatFromRotationVector(delta.tail<3>()) * q).normalized();
+}
+
+/// ||J^-1||_F by Gauss-Jordan elimination with partial pivoting on the fixed 6x6 (Eigen's LU
+/// inverse goes through its dynamic-size kernels here); +inf when a pivot vanishes.
+double inverseFrobeniusNorm(const Mat6& J) {
+  Mat6 a = J;
+  Mat6 inv = Mat6::Identity();
+  for (int c = 0; c < kNumLegs; ++c) {
+    int pivot = c;
+    for (int r = c + 1; r < kNumLegs; ++r) {
+      if (std::abs(a(r, c)) > std::abs(a(pivot, c))) pivot = r;
+    }
+    if (!(std::abs(a(pivot, c)) > 0.0)) return std::numeric_limits<double>::infinity();
+    a.row(c).swap(a.row(pivot));
+    inv.row(c).swap(inv.row(pivot));
+    const double d = 1.0 / a(c, c);
+    a.row(c) *= d;
+    inv.row(c) *= d;
+    for (int r = 0; r < kNumLegs; ++r) {
+      if (r == c) continue;
+      const double f = a(r, c);
+      a.row(r) -= f * a.row(c);
+      inv.row(r) -= f * inv.row(c);
+    }
+  }
+  return inv.norm();
 }
 
 }  // namespace
@@ -137,14 +179,9 @@ FkResult StewartKinematics::forward(const LegVector& lengths_m, const Pose& init
     // instead of producing a huge step.
     const Eigen::ColPivHouseholderQR<Mat6> qr(J);
     if (qr.rank() < kNumLegs) return result;
-    Vec6 delta = qr.solve(-r);
+    const Vec6 delta = qr.solve(-r);
     if (!delta.allFinite()) return result;
-    const double scale = std::min({1.0, kMaxStepTranslationM / std::max(delta.head<3>().norm(), 1e-300),
-                                   kMaxStepRotationRad / std::max(delta.tail<3>().norm(), 1e-300)});
-    delta *= scale;
-    p += delta.head<3>();
-    // w is in the base frame, so the increment multiplies from the left.
-    q = (quatFromRotationVector(delta.tail<3>()) * q).normalized();
+    applyStep(delta, p, q);
   }
 }
 
@@ -168,14 +205,125 @@ LimitViolation StewartKinematics::checkLegs(const LegVector& lengths_m, const Le
 }
 
 LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_condition) const {
+  LegVector lengths;
+  return checkPose(top_in_base, max_condition, lengths);
+}
+
+LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_condition,
+                                            LegVector& lengths_m) const {
   if (!allFinite(top_in_base) || top_in_base.orientation.norm() == 0.0) {
+    lengths_m.setConstant(std::numeric_limits<double>::quiet_NaN());
     return {LimitKind::kNonFinite, -1, std::numeric_limits<double>::quiet_NaN(), 0.0};
   }
-  const LimitViolation legs = checkLegs(inverse(top_in_base));
+  Mat6 J;
+  legLengthsAndJacobian(geometry_, top_in_base.position_m, rotationOf(top_in_base.orientation), lengths_m, &J);
+  const LimitViolation legs = checkLegs(lengths_m);
   if (!legs.ok()) return legs;
+  // cond_2(J) <= ||J||_F ||J^-1||_F: when that bound is already below the limit the SVD is not
+  // needed for the verdict (the margin covers the rounding of the bound itself).
+  if (J.allFinite()) {
+    const double bound = J.norm() * inverseFrobeniusNorm(J);
+    if (std::isfinite(bound) && bound * (1.0 + 1e-12) <= max_condition) return {};
+  }
   const double cond = conditionNumber(top_in_base);
   if (!(cond <= max_condition)) return {LimitKind::kSingular, -1, cond, max_condition};
   return {};
+}
+
+// ---------------------------------------------------------------------------------------------
+FkTracker::FkTracker(const StewartKinematics& kinematics, const FkOptions& options)
+    : kin_(&kinematics), options_(options), last_(kinematics.geometry().home_top_in_base) {}
+
+void FkTracker::reset(const Pose& top_in_base) {
+  last_ = top_in_base;
+  have_last_ = allFinite(top_in_base) && top_in_base.orientation.norm() > 0.0;
+  have_velocity_ = false;
+  have_jinv_ = false;
+}
+
+bool FkTracker::refresh(const Pose& at) {
+  Mat6 J;
+  LegVector lengths;
+  legLengthsAndJacobian(kin_->geometry(), at.position_m, rotationOf(at.orientation), lengths, &J);
+  ++factorisations_;
+  have_jinv_ = false;
+  if (!J.allFinite()) return false;
+  const Eigen::ColPivHouseholderQR<Mat6> qr(J);
+  if (qr.rank() < kNumLegs) return false;
+  j_inv_ = qr.inverse();
+  have_jinv_ = j_inv_.allFinite();
+  return have_jinv_;
+}
+
+FkResult FkTracker::accept(const FkResult& r, bool refresh_jacobian, bool warm) {
+  if (r.converged) {
+    // Only a warm solve's increment predicts the next one (not a jump, not a cold start).
+    have_velocity_ = warm && have_last_;
+    if (have_velocity_) {
+      last_dp_ = r.top_in_base.position_m - last_.position_m;
+      last_dq_ = (r.top_in_base.orientation * last_.orientation.conjugate()).normalized();
+    }
+    last_ = r.top_in_base;
+    have_last_ = true;
+    if (refresh_jacobian || !have_jinv_) refresh(last_);
+  }
+  return r;
+}
+
+FkResult FkTracker::solveCold(const LegVector& lengths_m) {
+  return accept(kin_->forward(lengths_m, kin_->geometry().home_top_in_base, options_), true, false);
+}
+
+FkResult FkTracker::solve(const LegVector& lengths_m) {
+  if (!have_last_) return solveCold(lengths_m);
+  FkResult result;
+  result.top_in_base = last_;
+  result.residual_m = std::numeric_limits<double>::infinity();
+  if (!lengths_m.allFinite()) return result;
+  if (!have_jinv_ && !refresh(last_)) {
+    return accept(kin_->forward(lengths_m, last_, options_), true, false);
+  }
+  const auto residualAt = [&](const Vec3& p, const Quat& q, LegVector& r) {
+    LegVector lengths;
+    legLengthsAndJacobian(kin_->geometry(), p, q.toRotationMatrix(), lengths, nullptr);
+    r = lengths - lengths_m;
+    return r.cwiseAbs().maxCoeff();
+  };
+  Vec3 p = last_.position_m;
+  Quat q = last_.orientation.normalized();
+  if (have_velocity_) {
+    p += last_dp_;
+    q = (last_dq_ * q).normalized();
+  }
+  double best = std::numeric_limits<double>::infinity();
+  Pose best_pose = last_;
+  for (int step = 0;; ++step) {
+    LegVector r;
+    const double residual = residualAt(p, q, r);
+    result.top_in_base = Pose{p, q};
+    result.iterations = step;
+    result.residual_m = residual;
+    if (residual < options_.tolerance_m) {
+      result.converged = true;
+      return accept(result, step > kRefreshAfterChordSteps, true);
+    }
+    // Not contracting (a far jump, or the factorisation too far from here): Newton with the
+    // exact Jacobian from the best of the iterates and the last solution.
+    if (!std::isfinite(residual) || step >= kMaxChordSteps || residual > kChordContraction * best) {
+      if (std::isfinite(residual) && residual < best) {
+        best = residual;
+        best_pose = result.top_in_base;
+      }
+      LegVector r_last;
+      const Pose from = residualAt(last_.position_m, last_.orientation.normalized(), r_last) < best ? last_ : best_pose;
+      FkResult newton = kin_->forward(lengths_m, from, options_);
+      newton.iterations += step;
+      return accept(newton, true, false);
+    }
+    best = residual;
+    best_pose = result.top_in_base;
+    applyStep(j_inv_ * (-r), p, q);
+  }
 }
 
 }  // namespace dockhil::model

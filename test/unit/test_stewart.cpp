@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -596,6 +597,148 @@ TEST(StewartKinematics, ForwardWarmStartAndFailureModes) {
   EXPECT_GT(unreachable.residual_m, 1e-6);
 }
 
+// FkTracker: warm starts along a trajectory give the cold start's pose (both against the pose
+// the trajectory was made from), far jumps still converge, and the bookkeeping is right.
+TEST(FkTracker, WarmStartMatchesColdStartAlongATrajectory) {
+  const StewartGeometry& g = referenceGeometry();
+  const StewartKinematics k(g);
+  FkTracker warm(k);
+  FkTracker cold(k);
+  // 4 s at 1 kHz: slow docking motion first, then fast (0.1 m/s, 0.5 rad/s: the leg speed limit).
+  double worst_diff_pos = 0.0, worst_diff_rot = 0.0, worst_truth = 0.0;
+  int warm_steps = 0, cold_iterations = 0;
+  long slow_factorisations = 0;
+  const int n = 4000;
+  for (int i = 0; i < n; ++i) {
+    const double t = 1e-3 * i;
+    const double a = i < n / 2 ? 0.01 : 0.1;
+    const Pose truth = makePose(Vec3(a * std::sin(1.1 * t), -a * std::sin(0.8 * t), 0.5 * a * std::sin(2.0 * t)),
+                                Vec3(5 * a * std::sin(0.9 * t), 3 * a * std::sin(1.4 * t), -4 * a * std::sin(0.6 * t)),
+                                g.home_top_in_base);
+    const LegVector L = refLengths(truth.position_m, truth.orientation.toRotationMatrix());
+    const FkResult w = warm.solve(L);
+    const FkResult c = cold.solveCold(L);
+    ASSERT_TRUE(w.converged) << "t=" << t;
+    ASSERT_TRUE(c.converged) << "t=" << t;
+    EXPECT_LT(w.residual_m, FkOptions{}.tolerance_m);
+    worst_diff_pos = std::max(worst_diff_pos, (w.top_in_base.position_m - c.top_in_base.position_m).norm());
+    worst_diff_rot = std::max(worst_diff_rot, w.top_in_base.orientation.angularDistance(c.top_in_base.orientation));
+    worst_truth = std::max({worst_truth, (w.top_in_base.position_m - truth.position_m).norm(),
+                            w.top_in_base.orientation.angularDistance(truth.orientation)});
+    warm_steps += w.iterations;
+    cold_iterations += c.iterations;
+    if (i == n / 2 - 1) slow_factorisations = warm.factorisations();
+  }
+  EXPECT_LE(worst_diff_pos, 1e-11);
+  EXPECT_LE(worst_diff_rot, 1e-11);
+  EXPECT_LE(worst_truth, 1e-10);
+  // At docking speeds the warm start does its work without refactorising the Jacobian on most
+  // ticks (a count, not a time).
+  EXPECT_LT(slow_factorisations, n / 2 / 10);
+  EXPECT_TRUE(warm.warm());
+  std::printf("[ info     ] FK over %d ticks: warm %.2f steps per solve, %.3f factorisations per solve (slow half "
+              "%.3f), cold %.2f iterations; warm-cold %.1e m %.1e rad\n",
+              n, double(warm_steps) / n, double(warm.factorisations()) / n, double(slow_factorisations) / (n / 2),
+              double(cold_iterations) / n, worst_diff_pos, worst_diff_rot);
+}
+
+TEST(FkTracker, FarJumpsStillConverge) {
+  const StewartGeometry& g = referenceGeometry();
+  const StewartKinematics k(g);
+  FkTracker fk(k);
+  std::mt19937 rng(2024);
+  int chord_only = 0;
+  for (int n = 0; n < 2000; ++n) {
+    // Alternate between the far corners of the workspace sample and its neighbourhood.
+    const Pose truth = sampleWorkspace(rng, g.home_top_in_base);
+    const LegVector L = refLengths(truth.position_m, truth.orientation.toRotationMatrix());
+    const long f0 = fk.factorisations();
+    const FkResult r = fk.solve(L);
+    ASSERT_TRUE(r.converged) << "n=" << n;
+    EXPECT_LT((r.top_in_base.position_m - truth.position_m).norm(), 1e-9) << "n=" << n;
+    EXPECT_LT(r.top_in_base.orientation.angularDistance(truth.orientation), 1e-9) << "n=" << n;
+    if (fk.factorisations() == f0) ++chord_only;
+  }
+  EXPECT_LT(chord_only, 2000);  // the jumps did take the Newton path
+  // A jump from one edge of the workspace to the other in one call.
+  fk.reset(makePose(Vec3(0.1, 0.0, 0.0), Vec3(0, 0, 10 * kDeg), g.home_top_in_base));
+  const Pose other = makePose(Vec3(-0.08, 0.05, -0.05), Vec3(5 * kDeg, -5 * kDeg, -10 * kDeg), g.home_top_in_base);
+  const FkResult far = fk.solve(refLengths(other.position_m, other.orientation.toRotationMatrix()));
+  ASSERT_TRUE(far.converged);
+  EXPECT_LT((far.top_in_base.position_m - other.position_m).norm(), 1e-9);
+}
+
+TEST(FkTracker, ColdStartsAndFailuresKeepTheLastSolution) {
+  const StewartGeometry& g = referenceGeometry();
+  const StewartKinematics k(g);
+  FkTracker fk(k);
+  EXPECT_FALSE(fk.warm());
+  const Pose a = makePose(Vec3(0.02, -0.01, 0.03), Vec3(0.01, 0.02, -0.03), g.home_top_in_base);
+  const LegVector La = k.inverse(a);
+  // The first solve is a cold start: the same as forward() from home.
+  const FkResult first = fk.solve(La);
+  const FkResult ref = k.forward(La, g.home_top_in_base);
+  ASSERT_TRUE(first.converged);
+  EXPECT_EQ(first.iterations, ref.iterations);
+  EXPECT_LT((first.top_in_base.position_m - ref.top_in_base.position_m).norm(), 1e-15);
+  EXPECT_TRUE(fk.warm());
+  // Already at the solution: no step.
+  EXPECT_EQ(fk.solve(La).iterations, 0);
+  // Non-finite lengths: not converged, the last solution stays.
+  LegVector bad = La;
+  bad(2) = std::nan("");
+  const FkResult nan_fk = fk.solve(bad);
+  EXPECT_FALSE(nan_fk.converged);
+  EXPECT_TRUE(allFinite(nan_fk.top_in_base));
+  EXPECT_LT((fk.last().position_m - a.position_m).norm(), 1e-10);
+  // Unreachable lengths: gives up (bounded work) and keeps the last solution.
+  const FkResult unreachable = fk.solve(LegVector::Constant(0.01));
+  EXPECT_FALSE(unreachable.converged);
+  EXPECT_LE(unreachable.iterations, FkOptions{}.max_iterations + 10);
+  EXPECT_LT((fk.last().position_m - a.position_m).norm(), 1e-10);
+  // forget(): cold again; reset(): warm from the given pose.
+  fk.forget();
+  EXPECT_FALSE(fk.warm());
+  EXPECT_EQ(fk.solve(La).iterations, ref.iterations);
+  fk.reset(a);
+  EXPECT_TRUE(fk.warm());
+  EXPECT_EQ(fk.solve(La).iterations, 0);
+}
+
+// checkPose's shortcut (the bound ||J||_F ||J^-1||_F) gives the verdict of the exact condition
+// number at every threshold, and the one-pass overload the same leg lengths as inverse().
+TEST(StewartKinematics, CheckPoseBoundAgreesWithTheExactConditionNumber) {
+  const StewartGeometry& g = referenceGeometry();
+  const StewartKinematics k(g);
+  std::mt19937 rng(77);
+  int singular = 0;
+  for (int n = 0; n < 500; ++n) {
+    const Pose pose = sampleWorkspace(rng, g.home_top_in_base);
+    const double cond = k.conditionNumber(pose);
+    for (const double factor : {0.5, 0.99, 1.01, 2.0, 6.0, 7.0}) {
+      const double limit = factor * cond;
+      LegVector legs;
+      const LimitViolation v = k.checkPose(pose, limit, legs);
+      EXPECT_EQ(legs, k.inverse(pose));
+      if (cond <= limit) {
+        EXPECT_TRUE(v.ok()) << "cond " << cond << " limit " << limit;
+      } else {
+        ++singular;
+        EXPECT_EQ(v.kind, LimitKind::kSingular);
+        EXPECT_DOUBLE_EQ(v.value, cond);
+        EXPECT_DOUBLE_EQ(v.limit, limit);
+      }
+      EXPECT_EQ(v.kind, k.checkPose(pose, limit).kind);
+    }
+  }
+  EXPECT_EQ(singular, 2 * 500);
+  Pose nan_pose = g.home_top_in_base;
+  nan_pose.position_m.x() = std::nan("");
+  LegVector legs;
+  EXPECT_EQ(k.checkPose(nan_pose, 1e3, legs).kind, LimitKind::kNonFinite);
+  EXPECT_FALSE(legs.allFinite());
+}
+
 /// First violation by the independent reference, in the documented order (leg index order;
 /// min length before max length).
 LimitViolation refFirstViolation(const LegVector& l) {
@@ -762,6 +905,7 @@ TEST(StewartKinematics, PerTickMethodsDoNotAllocate) {
   Twist twist;
   twist.linear_mps = Vec3(0.1, -0.05, 0.02);
   twist.angular_radps = Vec3(0.01, 0.02, -0.03);
+  FkTracker tracker(k);
 
   // Positive control: the counter sees both operator new and (when interposed) raw malloc.
   g_allocations = 0;
@@ -792,6 +936,9 @@ TEST(StewartKinematics, PerTickMethodsDoNotAllocate) {
       sink += fk.residual_m;
       sink += static_cast<double>(k.checkLegs(lengths[i], &rates).leg);
       sink += static_cast<double>(k.checkPose(poses[i]).leg);
+      LegVector legs;
+      sink += static_cast<double>(k.checkPose(poses[i], 1e3, legs).leg) + legs.sum();
+      sink += tracker.solve(lengths[i]).residual_m + tracker.solveCold(lengths[i]).residual_m;
     }
   }
   g_count_allocations = false;

@@ -114,11 +114,60 @@ class StewartKinematics {
   [[nodiscard]] LimitViolation checkLegs(const LegVector& lengths_m, const LegVector* rates_mps = nullptr) const;
 
   /// Workspace check of a pose: finite, every leg within stroke, condition number below
-  /// max_condition.
+  /// max_condition. The exact condition number (an SVD) is only computed when the cheap upper
+  /// bound ||J||_F ||J^-1||_F does not already prove it below max_condition: same verdict, same
+  /// reported value.
   [[nodiscard]] LimitViolation checkPose(const Pose& top_in_base, double max_condition = 1e3) const;
+
+  /// checkPose() and inverse() of the same pose in one pass (the leg vectors computed once):
+  /// returns the verdict and writes the leg lengths (NaN for a non-finite pose).
+  [[nodiscard]] LimitViolation checkPose(const Pose& top_in_base, double max_condition, LegVector& lengths_m) const;
 
  private:
   StewartGeometry geometry_;
+};
+
+/// Forward kinematics along a trajectory: each solve() starts from the last solution (moved on by
+/// the last solve's increment when the one before was warm too: constant-velocity prediction) and
+/// takes chord steps with the Jacobian factorised near it (no factorisation per iteration); when
+/// they do not contract (a far jump) it falls back to Newton from the last solution, and the
+/// first solve (or one after forget()) is a cold start from the home pose, exactly
+/// StewartKinematics::forward from it. The factorised Jacobian is refreshed at the solution when
+/// the chord slowed down. Converges to the same tolerance as forward(). Allocation-free and
+/// real-time safe.
+class FkTracker {
+ public:
+  explicit FkTracker(const StewartKinematics& kinematics, const FkOptions& options = {});
+
+  /// Warm start (cold if there is no last solution). iterations counts chord and Newton steps.
+  [[nodiscard]] FkResult solve(const LegVector& lengths_m);
+  /// Cold start from the home pose regardless of the last solution; seeds the warm start when it
+  /// converges.
+  [[nodiscard]] FkResult solveCold(const LegVector& lengths_m);
+  /// Seeds the warm start with a known pose (e.g. the commanded start pose).
+  void reset(const Pose& top_in_base);
+  /// The next solve() is a cold start.
+  void forget() { have_last_ = have_velocity_ = false; }
+
+  [[nodiscard]] bool warm() const { return have_last_; }
+  [[nodiscard]] const Pose& last() const { return last_; }
+  /// Factorisations of the Jacobian so far (the warm path's cost driver).
+  [[nodiscard]] long factorisations() const { return factorisations_; }
+
+ private:
+  FkResult accept(const FkResult& r, bool refresh, bool warm);
+  bool refresh(const Pose& at);
+
+  const StewartKinematics* kin_;
+  FkOptions options_;
+  bool have_last_ = false;
+  Pose last_;
+  bool have_velocity_ = false;
+  Vec3 last_dp_ = Vec3::Zero();          ///< the last warm solve's increment: translation,
+  Quat last_dq_ = Quat::Identity();      ///< and rotation (base frame, from the left)
+  bool have_jinv_ = false;
+  Mat6 j_inv_ = Mat6::Identity();  ///< inverse Jacobian near last_
+  long factorisations_ = 0;
 };
 
 }  // namespace dockhil::model
