@@ -71,17 +71,6 @@ class ExperimentSink final : public exec::TelemetrySink {
   model::Pose A_in_base_inv_, P_in_top_;
 };
 
-/// Monotonic time for the runner's compute figures (the experiment never sleeps: the rig paces it).
-class BatchClock final : public exec::LoopClockSource {
- public:
-  std::int64_t monotonicNs() override { return system_.monotonicNs(); }
-  std::int64_t wallUs() override { return system_.wallUs(); }
-  void sleepUntilNs(std::int64_t /*deadline_ns*/) override {}
-
- private:
-  exec::SystemClock system_;
-};
-
 }  // namespace
 
 sim::PlantRigParams plantRigParams(const config::RigConfig& cfg) {
@@ -118,7 +107,7 @@ RunResult runValidation(const config::RigConfig& cfg, const model::StewartKinema
   eo.energy_stop = false;
   exec::Executive ex(c, kinematics, rig, &sink, eo);
   result.prediction_horizon_s = ex.model().compensator().predictionHorizon();
-  BatchClock clock;
+  exec::SystemClock clock;  // compute times only: the rig paces the loop, nothing sleeps
   exec::RunnerOptions ro;
   ro.exit_on_fault = true;
   ro.fault_hold_s = 0.0;
