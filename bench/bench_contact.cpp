@@ -104,17 +104,16 @@ void InterferenceCheckWithFrameAndMechanisms(benchmark::State& state) {
   state.counters["clearance_m"] = monitor.lastClearance();
 }
 
-// The seed-001 mechanisms in the check (condition 2's start pose): the probe's head fixed at
+// The shipped seed-001 check (condition 2's file and start pose): the probe's head fixed at
 // A_in_base, the drogue on the top as its stand-ins (the cone shell's hull cone, the socket
-// floor's 50 mm disc; contact/interference_standin.h), the legs and plates: 15 + 1 + 3 x 6 + 2 + 1.
+// floor's 50 mm disc; contact/interference_standin.h), the legs, the base plate and the top plate
+// with its opening (24 boxes): 15 + 1 + 3 x 6 + 24 + 2 pairs before the bound.
 void InterferenceCheckWithSeed001Drogue(benchmark::State& state) {
   auto spec = dockhil::validation::loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed001_condition2.yaml");
   const dockhil::model::StewartGeometry g = dockhil::validation::resolveScenario(spec);
   const dockhil::model::StewartKinematics kin(g);
-  dockhil::config::SafetyConfig s;
-  s.interference = true;
+  dockhil::config::SafetyConfig s = spec.cfg.executive.safety;
   s.min_clearance_m = 0.0;
-  s.interference_mechanisms = true;
   const auto& p = spec.cfg.plant;
   dockhil::exec::SafetyMonitor monitor(
       s, g, 1e-3, dockhil::exec::MountedMechanisms{&p.geometric.active, p.A_in_base, &p.geometric.passive, p.P_in_top});

@@ -46,6 +46,15 @@ capture:
   point_in_P: [0.0, 0.0, 0.0]
   radius_m: 0.002
   end_after_s: 0.5
+# The interference check of the run (the keys of executive.safety.interference; docs/safety.md):
+# the legs, the plates and both mechanisms (`mechanisms: true`: the jaws hanging from the frame,
+# each checked over its whole closing travel, the V-grooves on the top).
+interference:
+  min_clearance_m: 0.02
+  leg_radius_m: 0.03
+  top_plate: {radius_m: 0.65, thickness_m: 0.04}
+  base_plate: {radius_m: 1.05, thickness_m: 0.05}
+  mechanisms: true
 figures:
   - {quantity: captured, equals: true, source: "seed 000 §4.2: the docking is completed"}
   - {quantity: final_angle_deg, max: 0.5, source: "seed 000 §4.2: the jaws correct the attitude deviation (frontal: the three jaws load alike)"}

@@ -64,6 +64,17 @@ contact:
   merge_angle_rad: 0.8
   active: {file: mechanisms/seed001_probe.yaml}
   passive: {file: mechanisms/seed001_drogue.yaml}
+# The interference check of the run (the keys of executive.safety.interference; docs/safety.md):
+# the legs, the plates and both mechanisms (`mechanisms: true`: the probe hanging from the frame,
+# the drogue on the top). The drogue's socket floor lies 10 mm inside the 40 mm top plate (P is
+# 0.30 m above the anchor plane, the floor at z = 0.31 in P): its socket is recessed into a
+# central opening of the plate, 60 mm in radius (the floor's 50 mm disc and 10 mm around it).
+interference:
+  min_clearance_m: 0.02
+  leg_radius_m: 0.03
+  top_plate: {radius_m: 0.65, thickness_m: 0.04, opening_radius_m: 0.06}
+  base_plate: {radius_m: 1.05, thickness_m: 0.05}
+  mechanisms: true
 capture:
   # The probe head past the throat, in the latch socket.
   point_in_A: [0.0, 0.0, 0.29]

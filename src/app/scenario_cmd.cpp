@@ -109,6 +109,9 @@ void print(const validation::ScenarioResult& r) {
       std::printf("; gap when the return home began (plant truth) %.4f m", q("gap_at_return_home_m"));
     std::printf("\n");
   }
+  if (r.quantities.count("min_clearance_m") != 0)
+    std::printf("  interference         smallest clearance %.4f m (%s; the check's whole session)\n", q("min_clearance_m"),
+                r.min_clearance_parts.c_str());
   if (!r.failure.empty()) std::printf("  FAULT                %s\n", r.failure.c_str());
   for (const auto& f : r.figures) std::printf("  %s\n", f.text.c_str());
   const auto unjudged = std::count_if(r.figures.begin(), r.figures.end(), [](const auto& f) { return !f.judged; });

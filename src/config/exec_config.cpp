@@ -16,6 +16,56 @@ namespace {
 bool interferenceShape(const contact::ShapeSpec& s) { return contact::interferenceCheckable(s); }
 }  // namespace
 
+void readInterference(Reader i, const std::string& base_dir, const contact::GeometricContactParams* geometric, SafetyConfig& p) {
+  // The whole check from this block (a scenario's replaces the rig's).
+  const SafetyConfig defaults;
+  p.frame_shapes.clear();
+  p.interference_mechanisms = false;
+  p.top_plate_opening_radius_m = defaults.top_plate_opening_radius_m;
+  p.interference = true;
+  p.min_clearance_m = i.number("min_clearance_m", Range::nonNegative());
+  p.leg_radius_m = i.number("leg_radius_m", Range::positive());
+  Reader t = i.child("top_plate");
+  p.top_plate_radius_m = t.number("radius_m", Range::positive());
+  p.top_plate_thickness_m = t.number("thickness_m", Range::positive());
+  if (t.has("opening_radius_m")) {
+    p.top_plate_opening_radius_m = t.number("opening_radius_m", Range::nonNegative());
+    if (!(p.top_plate_opening_radius_m < p.top_plate_radius_m))
+      t.fail("opening_radius_m", "expected opening_radius_m < radius_m (an opening inside the plate)");
+  }
+  t.finish();
+  Reader b = i.child("base_plate");
+  p.base_plate_radius_m = b.number("radius_m", Range::positive());
+  p.base_plate_thickness_m = b.number("thickness_m", Range::positive());
+  b.finish();
+  if (i.has("frame")) {
+    Reader f = i.child("frame");
+    p.frame_shapes = readShapes(f, base_dir);
+    for (const auto& shape : p.frame_shapes) {
+      if (!interferenceShape(shape)) {
+        f.fail("", "shape '" + shape.name + "' is a " + contact::toString(shape.type) +
+                       ": the interference check takes sphere, box, cylinder, cone and capsule shapes, cone shells (a conservative hull) and halfspaces with an extent");
+      }
+    }
+    f.finish();
+  }
+  if (i.has("mechanisms")) {
+    p.interference_mechanisms = i.boolean("mechanisms");
+    if (p.interference_mechanisms) {
+      if (geometric == nullptr) i.fail("mechanisms", "expected contact.model: geometric (the mechanisms' shapes)");
+      for (const contact::MechanismSpec* m : {&geometric->active, &geometric->passive}) {
+        for (const auto& shape : m->shapes) {
+          if (!interferenceShape(shape)) {
+            i.fail("mechanisms", "shape '" + m->name + "." + shape.name + "' is a " + contact::toString(shape.type) +
+                                     ": the interference check takes sphere, box, cylinder, cone and capsule shapes, cone shells (a conservative hull) and halfspaces with an extent");
+          }
+        }
+      }
+    }
+  }
+  i.finish();
+}
+
 ExecConfig readExecConfig(Reader e, const std::string& base_dir, const contact::GeometricContactParams* geometric) {
   ExecConfig out;
   out.present = true;
@@ -54,46 +104,7 @@ ExecConfig readExecConfig(Reader e, const std::string& base_dir, const contact::
     p.energy_floor_J = s.number("energy_floor_J", Range::positive());
     p.contact_threshold_N = s.number("contact_threshold_N", Range::positive());
     p.overrun_fault_streak = static_cast<int>(s.integer("overrun_fault_streak", Range::closed(1, 100000)));
-    if (s.has("interference")) {
-      Reader i = s.child("interference");
-      p.interference = true;
-      p.min_clearance_m = i.number("min_clearance_m", Range::nonNegative());
-      p.leg_radius_m = i.number("leg_radius_m", Range::positive());
-      Reader t = i.child("top_plate");
-      p.top_plate_radius_m = t.number("radius_m", Range::positive());
-      p.top_plate_thickness_m = t.number("thickness_m", Range::positive());
-      t.finish();
-      Reader b = i.child("base_plate");
-      p.base_plate_radius_m = b.number("radius_m", Range::positive());
-      p.base_plate_thickness_m = b.number("thickness_m", Range::positive());
-      b.finish();
-      if (i.has("frame")) {
-        Reader f = i.child("frame");
-        p.frame_shapes = readShapes(f, base_dir);
-        for (const auto& shape : p.frame_shapes) {
-          if (!interferenceShape(shape)) {
-            f.fail("", "shape '" + shape.name + "' is a " + contact::toString(shape.type) +
-                           ": the interference check takes sphere, box, cylinder, cone and capsule shapes, cone shells (a conservative hull) and halfspaces with an extent");
-          }
-        }
-        f.finish();
-      }
-      if (i.has("mechanisms")) {
-        p.interference_mechanisms = i.boolean("mechanisms");
-        if (p.interference_mechanisms) {
-          if (geometric == nullptr) i.fail("mechanisms", "expected contact.model: geometric (the mechanisms' shapes)");
-          for (const contact::MechanismSpec* m : {&geometric->active, &geometric->passive}) {
-            for (const auto& shape : m->shapes) {
-              if (!interferenceShape(shape)) {
-                i.fail("mechanisms", "shape '" + m->name + "." + shape.name + "' is a " + contact::toString(shape.type) +
-                                         ": the interference check takes sphere, box, cylinder, cone and capsule shapes, cone shells (a conservative hull) and halfspaces with an extent");
-              }
-            }
-          }
-        }
-      }
-      i.finish();
-    }
+    if (s.has("interference")) readInterference(s.child("interference"), base_dir, geometric, p);
     s.finish();
   }
   {

@@ -144,6 +144,7 @@ struct InterferenceCheck::Impl {
   struct Pair {
     int a = 0, b = 0;
     DistanceFn fn = nullptr;
+    bool annulus_sphere = false;  // a: the top plate's annulus, b: a sphere (closed form)
   };
   Solver solver;
   std::array<fcl::Capsuled, model::kNumLegs> legs{fcl::Capsuled(1, 1), fcl::Capsuled(1, 1), fcl::Capsuled(1, 1),
@@ -153,7 +154,9 @@ struct InterferenceCheck::Impl {
   // Per part (legs, plates, configured parts): shape, type, pose in its frame, pose in base.
   std::vector<const Geom*> geom;
   std::vector<ShapeType> type;
-  std::vector<char> on_top, docking;
+  // ring: 1 a box of the top plate's ring, 2 the annulus itself (the pairs with spheres)
+  std::vector<char> on_top, docking, ring;
+  double opening_m = 0.0;
   std::vector<fcl::Transform3d> local, tf;
   // Enclosing capsules for the branch and bound (legs: their own; plates: unused), and their
   // axes' end points in base, updated with the parts.
@@ -172,7 +175,8 @@ InterferenceCheck::InterferenceCheck(const InterferenceConfig& cfg, const model:
   im.top_plate = fcl::Cylinderd(cfg.top_plate_radius_m, cfg.top_plate_thickness_m);
   im.base_plate = fcl::Cylinderd(cfg.base_plate_radius_m, cfg.base_plate_thickness_m);
   auto add = [&](const Geom* g, ShapeType t, bool top, bool dock, const fcl::Transform3d& local, const std::string& name,
-                 const Core& core) {
+                 const Core& core, char ring = 0) {
+    im.ring.push_back(ring);
     im.core.push_back(core);
     im.core_a.push_back(local * (-core.half * core.axis));
     im.core_b.push_back(local * (core.half * core.axis));
@@ -196,6 +200,34 @@ InterferenceCheck::InterferenceCheck(const InterferenceConfig& cfg, const model:
   base_local.translation() = fcl::Vector3d(0.0, 0.0, -0.5 * cfg.base_plate_thickness_m);
   add(&im.base_plate, ShapeType::kCylinder, false, false, base_local, partName(model::kNumLegs + 1),
       Core{fcl::Vector3d::UnitZ(), 0.5 * cfg.base_plate_thickness_m, cfg.base_plate_radius_m});
+  const double opening = cfg.top_plate_opening_radius_m;
+  if (!(opening >= 0.0 && opening < cfg.top_plate_radius_m)) {
+    throw InterferenceError("interference: top_plate opening_radius_m must be in [0, radius_m), got " + std::to_string(opening));
+  }
+  im.opening_m = opening;
+  if (opening > 0.0) {
+    // The annulus itself, for the spheres (their distance to it in closed form, exact).
+    add(&im.top_plate, ShapeType::kCylinder, true, false, top_local, partName(model::kNumLegs),
+        Core{fcl::Vector3d::UnitZ(), 0.5 * cfg.top_plate_thickness_m, cfg.top_plate_radius_m}, 2);
+    // For any other shape the annulus as a ring of boxes, box k containing the sector of half-angle pi/N about the
+    // angle 2 pi k / N: radially from the inner arc's chord (r_o cos(pi/N)) to the rim (R),
+    // across 2 R sin(pi/N) (the sector's widest), the plate's thickness below the anchor plane.
+    constexpr int kN = kTopPlateRingSegments;
+    const double half = 3.14159265358979323846 / kN, R = cfg.top_plate_radius_m, t = cfg.top_plate_thickness_m;
+    const double r_in = opening * std::cos(half);
+    const fcl::Vector3d size(R - r_in, 2.0 * R * std::sin(half), t);
+    for (int k = 0; k < kN; ++k) {
+      contact::ShapeSpec box;
+      box.type = ShapeType::kBox;
+      box.box_size_m = size;
+      im.owned.push_back(std::make_shared<fcl::Boxd>(size.x(), size.y(), size.z()));
+      const double angle = 2.0 * half * k;
+      fcl::Transform3d local = fcl::Transform3d::Identity();
+      local.linear() = fcl::AngleAxisd(angle, fcl::Vector3d::UnitZ()).toRotationMatrix();
+      local.translation() = fcl::Vector3d(0.5 * (r_in + R) * std::cos(angle), 0.5 * (r_in + R) * std::sin(angle), -0.5 * t);
+      add(im.owned.back().get(), ShapeType::kBox, true, false, local, partName(model::kNumLegs), enclosingCapsule(box), 1);
+    }
+  }
   for (const InterferencePart& p : withStandIns(cfg.parts)) {
     im.owned.push_back(makeGeometry(p));
     add(im.owned.back().get(), p.shape.type, p.on_top, p.docking, toFcl(p.shape.pose), p.name, enclosingCapsule(p.shape));
@@ -208,16 +240,24 @@ InterferenceCheck::InterferenceCheck(const InterferenceConfig& cfg, const model:
   const int n = static_cast<int>(im.geom.size());
   for (int k = kParts; k < n; ++k) {
     const auto ku = static_cast<std::size_t>(k);
+    if (im.ring[ku] != 0) continue;  // the top plate's ring: its pairs are those of the later parts
     for (int i = 0; i < model::kNumLegs; ++i) im.pairs.push_back({i, k, distanceFn(ShapeType::kCapsule, im.type[ku])});
     for (int m = model::kNumLegs; m < k; ++m) {
       const auto mu = static_cast<std::size_t>(m);
       if (im.on_top[mu] == im.on_top[ku]) continue;         // one rigid body
+      if (m == model::kNumLegs && opening > 0.0) continue;  // the plate with an opening: its annulus or ring
       if (im.docking[mu] != 0 && im.docking[ku] != 0) continue;  // the mechanisms' contact is the docking
+      const bool sphere = im.type[ku] == ShapeType::kSphere;
+      if (im.ring[mu] == 2) {
+        if (sphere) im.pairs.push_back({m, k, nullptr, true});
+        continue;
+      }
+      if (im.ring[mu] == 1 && sphere) continue;  // the annulus's closed form instead
       im.pairs.push_back({m, k, distanceFn(im.type[mu], im.type[ku])});
     }
   }
   for (const auto& p : im.pairs) {
-    if (p.fn == nullptr) throw InterferenceError("interference: no distance query for " + im.names[static_cast<std::size_t>(p.a)] +
+    if (p.fn == nullptr && !p.annulus_sphere) throw InterferenceError("interference: no distance query for " + im.names[static_cast<std::size_t>(p.a)] +
                                                  " and " + im.names[static_cast<std::size_t>(p.b)]);
   }
   // Warm-up (FCL's function-local statics) at the home pose.
@@ -265,6 +305,21 @@ InterferenceCheck::Result InterferenceCheck::check(const model::Pose& top_in_bas
   for (std::size_t n = 0; n < im.pairs.size(); ++n) {
     const Impl::Pair& p = im.pairs[n];
     const auto a = static_cast<std::size_t>(p.a), b = static_cast<std::size_t>(p.b);
+    if (p.annulus_sphere) {
+      // The sphere's centre in the plate's frame (its mid-depth): the distance to the annulus in
+      // the (radius, height) half-plane, from the rectangle [opening, R] x [-t/2, t/2].
+      const fcl::Vector3d q = im.tf[a].linear().transpose() * (im.tf[b].translation() - im.tf[a].translation());
+      const double rho = std::hypot(q.x(), q.y());
+      const double dr = std::max({im.opening_m - rho, rho - im.top_plate.radius, 0.0});
+      const double dz = std::max(std::abs(q.z()) - 0.5 * im.top_plate.lz, 0.0);
+      const double dist = std::max(0.0, std::hypot(dr, dz) - static_cast<const fcl::Sphered*>(im.geom[b])->radius);
+      if (dist < r.clearance_m) {
+        r.clearance_m = dist;
+        r.part_a = p.a;
+        r.part_b = p.b;
+      }
+      continue;
+    }
     if (n >= kPlatformPairs) {
       // Branch and bound on the configured parts: a pair whose enclosing capsules are no closer
       // than the smallest distance so far cannot change the result. A plate (a disc) is bounded

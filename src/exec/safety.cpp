@@ -56,6 +56,7 @@ SafetyMonitor::SafetyMonitor(const config::SafetyConfig& cfg, const model::Stewa
     ic.leg_radius_m = cfg.leg_radius_m;
     ic.top_plate_radius_m = cfg.top_plate_radius_m;
     ic.top_plate_thickness_m = cfg.top_plate_thickness_m;
+    ic.top_plate_opening_radius_m = cfg.top_plate_opening_radius_m;
     ic.base_plate_radius_m = cfg.base_plate_radius_m;
     ic.base_plate_thickness_m = cfg.base_plate_thickness_m;
     for (const auto& shape : cfg.frame_shapes) ic.parts.push_back({"frame." + shape.name, shape, false, false});
@@ -84,6 +85,7 @@ bool SafetyMonitor::checkClearance(double t_s, const model::Pose& top_in_base) {
   if (!interference_) return true;
   const InterferenceCheck::Result r = interference_->check(top_in_base);
   last_clearance_m_ = r.clearance_m;
+  if (r.clearance_m < min_clearance_.clearance_m) min_clearance_ = {r.clearance_m, r.part_a, r.part_b, t_s};
   // Parts in contact or overlapping (distance 0) are a fault whatever the configured margin.
   if (r.clearance_m < cfg_.min_clearance_m || r.clearance_m <= 0.0) {
     raise(FaultCause::kInterference, t_s, r.part_a, r.clearance_m, cfg_.min_clearance_m,
@@ -92,6 +94,10 @@ bool SafetyMonitor::checkClearance(double t_s, const model::Pose& top_in_base) {
     return false;
   }
   return true;
+}
+
+const char* SafetyMonitor::interferencePartName(int part) const {
+  return interference_ ? interference_->name(part) : "?";
 }
 
 void SafetyMonitor::resetTargets() { diff_.reset(); }

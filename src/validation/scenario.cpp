@@ -257,6 +257,15 @@ class ScenarioSink final : public exec::TelemetrySink {
     q["final_rate_degps"] = last_w_.norm() * 180.0 / M_PI;
     q["final_z_m"] = last_p_.z();
     if (home_seen_) q["gap_at_return_home_m"] = gap_at_home_;
+    // The interference check's smallest clearance over the session (homing, run and stop).
+    if (ex_ != nullptr && ex_->config().executive.safety.interference) {
+      const auto& m = ex_->safety().minClearance();
+      if (m.part_a >= 0) {
+        q["min_clearance_m"] = m.clearance_m;
+        r_.min_clearance_parts = std::string(ex_->safety().interferencePartName(m.part_a)) + " and " +
+                                 ex_->safety().interferencePartName(m.part_b);
+      }
+    }
   }
 
  private:
@@ -352,6 +361,14 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
     for (auto* m : {&cfg.plant.geometric.active, &cfg.plant.geometric.passive}) {
       for (auto& s : m->shapes) s.motion.start_s += cfg.validation.tare_s;
     }
+  }
+  // Optional: the scenario's own interference check (the keys of executive.safety.interference,
+  // replacing the rig's), read once the contact is: `mechanisms: true` mounts this scenario's
+  // mechanisms, which the rig file cannot name (docs/scenarios.md).
+  if (root.has("interference")) {
+    config::readInterference(root.child("interference"), dir,
+                             cfg.plant.contact_model == model::ContactModel::kGeometric ? &cfg.plant.geometric : nullptr,
+                             cfg.executive.safety);
   }
   if (root.has("capture")) {
     Reader c = root.child("capture");
@@ -539,6 +556,7 @@ nlohmann::json toJsonValue(const ScenarioResult& r, bool with_series) {
                       {"passed", r.passed},     {"rig_fault", r.rig_fault},
                       {"failure", r.failure},   {"final_state", r.final_state},
                       {"fk_failures", r.fk_failures}};
+  if (!r.min_clearance_parts.empty()) j["min_clearance_parts"] = r.min_clearance_parts;
   if (with_series && !r.series.t_s.empty()) {
     const auto& s = r.series;
     j["series"] = {{"t_s", s.t_s},

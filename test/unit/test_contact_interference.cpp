@@ -292,6 +292,99 @@ TEST(Interference, TheTopPlateKeepsItsClearanceFromAFrameBeamAbove) {
   }
 }
 
+// The annulus of a top plate with a central opening, by hand: the distance of a point at radius
+// r from the plate's axis and height z in the top frame (the plate from z = -t to 0, r_o to R).
+double annulusDistance(double r, double z, double r_o, double R, double t) {
+  const double dr = std::max({r_o - r, r - R, 0.0}), dz = std::max({z, -t - z, 0.0});
+  return std::hypot(dr, dz);
+}
+
+TEST(Interference, ATopPlateWithAnOpeningIsItsAnnulusWithinTheStatedBounds) {
+  // Parts of the frame at points around and inside the opening of the top plate (home pose,
+  // level): a ball's clearance is the annulus's by hand (the closed form); a short vertical
+  // capsule's (the ring of boxes) is never more than the annulus's by hand (conservative) and less
+  // by at most the ring's stated bound: r_o (1 - cos(pi/N)) into the opening, R (1/cos(pi/N) - 1)
+  // at the rim, exact above and below the plate's faces. A solid plate overlaps them in the opening.
+  const auto g = testsupport::handGeometry();
+  constexpr double kR = 0.65, kT = 0.04, kRo = 0.1, kRho = 0.02, kHalf = 0.01;  // the capsule: +-kHalf along z
+  const double h = M_PI / InterferenceCheck::kTopPlateRingSegments;
+  const double into_opening = kRo * (1.0 - std::cos(h)), beyond_rim = kR * (1.0 / std::cos(h) - 1.0);
+  const Pose top = yawed(0.0);
+  struct Case {
+    double r, angle, z, below;  // the point in the top frame (cylindrical), the ring's allowed shortfall
+  };
+  const Case cases[] = {
+      {0.0, 0.0, -0.02, into_opening},      // on the axis, in the opening at the plate's mid-depth
+      {0.03, 0.0, -0.02, into_opening},     // off the axis towards a box's centre
+      {0.03, h, -0.02, into_opening},       // ... towards the joint of two boxes
+      {0.05, 0.3, -0.035, into_opening},
+      {0.0, 0.0, 0.06, into_opening},       // above the opening: the rim's edge
+      {0.3, 0.1, 0.1, 1e-9},                // above the ring: its face, exact
+      {0.5, 2.0, -0.1, 1e-9},               // below the ring
+      {kR + 0.05, 0.0, -0.02, beyond_rim},  // beyond the rim
+      {kR + 0.05, h, -0.02, beyond_rim},
+  };
+  for (const Case& c : cases) {
+    for (const bool ball : {true, false}) {
+      SCOPED_TRACE(std::string(ball ? "ball" : "capsule") + " at r " + std::to_string(c.r) + " angle " +
+                   std::to_string(c.angle) + " z " + std::to_string(c.z));
+      contact::ShapeSpec part;
+      part.name = "part";
+      part.type = ball ? contact::ShapeType::kSphere : contact::ShapeType::kCapsule;
+      part.radius_m = kRho;
+      part.length_m = 2.0 * kHalf;
+      part.pose.position_m = top * Vec3(c.r * std::cos(c.angle), c.r * std::sin(c.angle), c.z);
+      InterferenceConfig cfg;
+      cfg.enabled = true;
+      cfg.leg_radius_m = 0.001;  // thin legs: far from the part
+      cfg.top_plate_radius_m = kR;
+      cfg.top_plate_thickness_m = kT;
+      cfg.top_plate_opening_radius_m = kRo;
+      cfg.parts.push_back({"frame.part", part, false, false});
+      InterferenceCheck check(cfg, g);
+      // Neither the annulus nor its ring is paired with the legs (they stand on the plate) or
+      // the base plate (the solid disc's pair): 15 leg pairs, the plates, 6 legs with the part,
+      // and the annulus (a ball) or its 24 boxes (any other shape) with the part.
+      EXPECT_EQ(check.pairs(), 15 + 1 + 6 + (ball ? 1 : InterferenceCheck::kTopPlateRingSegments));
+      // By hand: the ball's centre, or the capsule's axis (a vertical segment: its closest height
+      // to the plate's slab), in the (radius, height) half-plane, less the radius.
+      const double z_near = ball ? c.z : std::clamp(-0.5 * kT, c.z - kHalf, c.z + kHalf);
+      const double exact = annulusDistance(c.r, z_near, kRo, kR, kT) - kRho;
+      ASSERT_GT(exact, 0.0);
+      const InterferenceCheck::Result r = check.check(top);
+      EXPECT_STREQ(check.name(r.part_a), "top_plate");
+      EXPECT_STREQ(check.name(r.part_b), "frame.part");
+      EXPECT_LE(r.clearance_m, exact + 1e-9);
+      EXPECT_GE(r.clearance_m, exact - (ball ? 0.0 : c.below) - 1e-9);
+      if (c.r < kRo && c.z > -kT && c.z < 0.0) {
+        cfg.top_plate_opening_radius_m = 0.0;  // the solid plate: the part is inside it
+        InterferenceCheck solid(cfg, g);
+        EXPECT_EQ(solid.pairs(), 15 + 1 + 6 + 1);
+        EXPECT_EQ(solid.check(top).clearance_m, 0.0);
+      }
+    }
+  }
+  // The ring's bound is reached: a capsule on the axis in the opening at mid-depth is r_o cos(pi/N)
+  // from the ring's innermost faces (on the boxes' axes).
+  contact::ShapeSpec capsule;
+  capsule.type = contact::ShapeType::kCapsule;
+  capsule.radius_m = kRho;
+  capsule.length_m = 2.0 * kHalf;
+  capsule.pose.position_m = top * Vec3(0.0, 0.0, -0.02);
+  InterferenceConfig cfg;
+  cfg.enabled = true;
+  cfg.leg_radius_m = 0.001;
+  cfg.top_plate_opening_radius_m = kRo;
+  cfg.parts.push_back({"frame.capsule", capsule, false, false});
+  InterferenceCheck check(cfg, g);
+  EXPECT_NEAR(check.check(top).clearance_m, kRo * std::cos(h) - kRho, 1e-9);
+  // An opening as large as the plate, or negative, is refused.
+  cfg.top_plate_opening_radius_m = cfg.top_plate_radius_m;
+  EXPECT_THROW(InterferenceCheck(cfg, g), InterferenceError);
+  cfg.top_plate_opening_radius_m = -0.01;
+  EXPECT_THROW(InterferenceCheck(cfg, g), InterferenceError);
+}
+
 // The mechanisms: a passive one on the top (a body on the plate and a block hanging below it at
 // `block_in_top`), an active one hanging from the frame over it (the two bodies overlap where
 // they dock: that is the docking, not a fault). P_in_top identity, A at the home top.
@@ -390,6 +483,7 @@ TEST(Interference, CheckWithFrameAndMechanismsIsAllocationFree) {
   s.interference_mechanisms = true;
   s.frame_shapes.push_back(boxShape("column", besideLeg(g, 0, 0.12), Vec3(0.1, 0.1, 0.6)));
   s.frame_shapes.push_back(cylinderShape("post", besideLeg(g, 3, 0.14), 0.05, 0.6));
+  s.top_plate_opening_radius_m = 0.1;  // the top plate as its ring of boxes
   SafetyMonitor m(s, g, 1e-3, mech.mounted);
   double sum = 0.0;
   testsupport::AllocationCounter allocations;
@@ -566,6 +660,18 @@ TEST(Interference, ConfigKeys) {
   const auto bad = load("    interference: {min_clearance_m: 0.015, leg_radius_m: -0.035, top_plate: {radius_m: 0.7, thickness_m: 0.03},\n"
                         "                   base_plate: {radius_m: 1.1, thickness_m: 0.06}}\n");
   EXPECT_NE(bad.second.find("executive.safety.interference.leg_radius_m"), std::string::npos) << bad.second;
+  const auto opening = load("    interference: {min_clearance_m: 0.015, leg_radius_m: 0.035,\n"
+                            "                   top_plate: {radius_m: 0.7, thickness_m: 0.03, opening_radius_m: 0.1},\n"
+                            "                   base_plate: {radius_m: 1.1, thickness_m: 0.06}}\n");
+  ASSERT_TRUE(opening.second.empty()) << opening.second;
+  EXPECT_EQ(opening.first.top_plate_opening_radius_m, 0.1);
+  EXPECT_EQ(good.first.top_plate_opening_radius_m, 0.0);  // absent: a solid plate
+  for (const char* r : {"0.7", "-0.1"}) {
+    const auto refused = load(std::string("    interference: {min_clearance_m: 0.015, leg_radius_m: 0.035,\n"
+                                          "                   top_plate: {radius_m: 0.7, thickness_m: 0.03, opening_radius_m: ") +
+                              r + "},\n                   base_plate: {radius_m: 1.1, thickness_m: 0.06}}\n");
+    EXPECT_NE(refused.second.find("executive.safety.interference.top_plate.opening_radius_m"), std::string::npos) << refused.second;
+  }
   EXPECT_FALSE(config::loadRigConfig(ref).executive.safety.interference);  // the reference: off
   // The rig's frame, inline and from a URDF link's <collision> elements.
   const auto urdf = std::filesystem::temp_directory_path() / ("interference_frame_" + std::to_string(::getpid()) + ".urdf");

@@ -206,6 +206,15 @@ TEST(Scenario, BadKeysAreRefusedWithFileLineAndKey) {
   msg = expectConfigError(write("bad7.yaml", text));
   EXPECT_NE(msg.find("compensation.nope"), std::string::npos) << msg;
 
+  // The scenario's interference check: its keys are checked as executive.safety.interference's.
+  text = seed002Scenario("", "interference: {min_clearance_m: 0.02, leg_radius_m: 0.03, mechanisms: true,\n"
+                             "  top_plate: {radius_m: 0.65, thickness_m: 0.04, opening_radius_m: 0.65},\n"
+                             "  base_plate: {radius_m: 1.05, thickness_m: 0.05}}\n");
+  msg = expectConfigError(write("bad8.yaml", text));
+  EXPECT_NE(msg.find("bad8.yaml:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("interference.top_plate.opening_radius_m"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("opening_radius_m < radius_m"), std::string::npos) << msg;
+
   // An override of a section the scenario replaces would not act: refused.
   try {
     (void)loadScenario(write("ok.yaml", seed002Scenario()), {"spacecraft.passive.mass_kg=200"});
@@ -328,14 +337,22 @@ TEST(Scenario, TheMountedMechanismsInTheInterferenceCheckLeaveTheDockingRunAlone
   spec.cfg.scenario.duration_s = 0.3;
   const model::StewartGeometry g = resolveScenario(spec);
   const model::StewartKinematics kin(g);
+  ASSERT_TRUE(spec.cfg.executive.safety.interference_mechanisms);  // the shipped file's own check
+  spec.cfg.executive.safety.interference = false;
   const ScenarioResult plain = runScenario(spec, kin, false);
+  EXPECT_EQ(plain.quantities.count("min_clearance_m"), 0u);
   spec.cfg.executive.safety.interference = true;
   spec.cfg.executive.safety.interference_mechanisms = true;
   spec.cfg.executive.safety.min_clearance_m = 0.02;
   const ScenarioResult checked = runScenario(spec, kin, false);
   EXPECT_EQ(checked.failure, plain.failure);
   EXPECT_EQ(checked.final_state, plain.final_state);
-  EXPECT_EQ(checked.quantities, plain.quantities);
+  auto without_clearance = checked.quantities;
+  ASSERT_EQ(without_clearance.erase("min_clearance_m"), 1u);
+  EXPECT_EQ(without_clearance, plain.quantities);
+  // Its smallest clearance is the legs' own (leg 4 and 5, as the reference run's), not a mechanism's.
+  EXPECT_EQ(checked.min_clearance_parts, "leg4 and leg5");
+  EXPECT_GT(checked.quantities.at("min_clearance_m"), 0.1);
   // A post of the frame 0.1 m beside the passive mechanism's matching surface (0.3 m square, at
   // the start pose P = A + 0.05 z), a clearance of 0.12 m (the legs' own pairs keep 0.148 m).
   contact::ShapeSpec post;
@@ -530,6 +547,14 @@ TEST(Scenario, Seed001RunsSeparateTheProbeFromTheDrogueBeforeTheReturnHome) {
     EXPECT_EQ(r.final_state, "done");
     EXPECT_TRUE(r.captured);
     EXPECT_TRUE(r.passed);  // every published figure, and no fault
+    // The shipped file checks the mechanisms' interference, the drogue's socket in the top
+    // plate's opening: the probe head comes closest to the plate's rim of the opening and keeps
+    // the clearance (a solid plate is the test below).
+    EXPECT_TRUE(spec.cfg.executive.safety.interference_mechanisms);
+    EXPECT_GT(spec.cfg.executive.safety.top_plate_opening_radius_m, 0.0);
+    ASSERT_EQ(r.quantities.count("min_clearance_m"), 1u);
+    EXPECT_GE(r.quantities.at("min_clearance_m"), spec.cfg.executive.safety.min_clearance_m);
+    EXPECT_EQ(r.min_clearance_parts, "top_plate and probe.head");
     const auto& s = r.series;
     ASSERT_FALSE(s.stop_t_s.empty());
     ASSERT_EQ(s.stop_gap_m.size(), s.stop_t_s.size());

@@ -6,8 +6,10 @@
 # after the executive's separating stop (brake, centring, separation along the drogue's axis,
 # return home; the same peak force in the stop), seed 000 frontal on the same fault (a leg's
 # velocity at the jaws' first contact, whose prescribed motion both rigs time from the F/T
-# stream's start). docs/scenarios.md.
+# stream's start); the interference check's smallest clearance alike. docs/scenarios.md.
 # Usage: vcan_scenarios.sh DOCKHIL DOCKHIL_VRIG. Exit 77 (skipped) without vcan.
+# DOCKHIL_VCAN_SCENARIOS="id ..." runs other files of config/scenarios ("all": every seed file;
+# the CI runs the three below, ~1 min in the guest).
 set -u
 DOCKHIL=$1
 VRIG=$2
@@ -15,7 +17,9 @@ VRIG=$2
 vcan_init vcan_scenarios
 rig_pid=""
 vcan_on_exit() { [ -n "$rig_pid" ] && kill "$rig_pid" 2>/dev/null; }
-for id in seed001_condition1 seed001_condition2 seed000_frontal; do
+ids=${DOCKHIL_VCAN_SCENARIOS:-seed001_condition1 seed001_condition2 seed000_frontal}
+[ "$ids" = all ] && ids=$(cd config/scenarios && ls seed*.yaml | sed 's/\.yaml$//')
+for id in $ids; do
   f=config/scenarios/$id.yaml
   "$VRIG" --scenario "$f" --idle-exit 10 --quiet >"$tmp/$id.rig.out" 2>&1 &
   rig_pid=$!
@@ -42,8 +46,12 @@ if can["captured"] != loc["captured"]:
 if loc["captured"] and (can.get("capture_time_s") is None or abs(can["capture_time_s"] - loc["capture_time_s"]) > 1e-9):
     print("capture time", can.get("capture_time_s"), loc.get("capture_time_s")); bad = 1
 for k in ("peak_contact_force_N", "peak_lateral_force_N", "peak_axial_force_N", "peak_buffer_force_N",
-          "peak_contact_torque_Nm", "peak_torque_about_port_Nm", "peak_buffer_torque_Nm"):
-    a, b = can["quantities"][k], loc["quantities"][k]
+          "peak_contact_torque_Nm", "peak_torque_about_port_Nm", "peak_buffer_torque_Nm", "min_clearance_m"):
+    if k == "min_clearance_m" and k not in loc["quantities"]:
+        continue
+    a, b = can["quantities"].get(k), loc["quantities"][k]
+    if a is None:
+        print(f"{k}: missing over CAN"); bad = 1; continue
     if abs(a - b) > 1e-9 * max(abs(b), 1.0):
         print(f"{k}: can {a!r} vs in process {b!r}"); bad = 1
 # The same end: no fault and done after the same stop (seed 001), or the same fault: its cause

@@ -50,6 +50,7 @@ struct SafetyConfig {
   double min_clearance_m = 0.02;
   double leg_radius_m = 0.03;
   double top_plate_radius_m = 0.65, top_plate_thickness_m = 0.04;
+  double top_plate_opening_radius_m = 0.0;  ///< optional top_plate.opening_radius_m (0: solid; exec/interference.h)
   double base_plate_radius_m = 1.05, base_plate_thickness_m = 0.05;
   /// Optional interference.frame: the rig's fixed structure, shapes posed in the platform base
   /// frame (bounded primitives only); empty = none.
@@ -129,5 +130,12 @@ inline constexpr double kMaxTareS = 60.0;
 /// interference.mechanisms needs.
 [[nodiscard]] ExecConfig readExecConfig(Reader section, const std::string& base_dir = {},
                                         const contact::GeometricContactParams* geometric = nullptr);
+
+/// Reads an interference block (executive.safety.interference, or a scenario file's
+/// `interference:`) into p's interference fields, replacing what they held: min_clearance_m,
+/// leg_radius_m, top_plate {radius_m, thickness_m, opening_radius_m?}, base_plate, frame?,
+/// mechanisms? (needs `geometric`). Throws ConfigError naming file, line and key.
+void readInterference(Reader block, const std::string& base_dir, const contact::GeometricContactParams* geometric,
+                      SafetyConfig& p);
 
 }  // namespace dockhil::config

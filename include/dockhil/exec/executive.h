@@ -153,6 +153,8 @@ class Executive {
   [[nodiscard]] StopPhase stopPhase() const { return stop_phase_; }
   [[nodiscard]] bool finished() const;
   [[nodiscard]] const Fault& fault() const { return safety_.fault(); }
+  /// The safety monitor (its limits, the interference check's smallest clearance).
+  [[nodiscard]] const SafetyMonitor& safety() const { return safety_; }
   [[nodiscard]] const RunSummary& summary() const { return summary_; }
   [[nodiscard]] double time() const { return t_; }
   [[nodiscard]] const telemetry::TelemetrySample& record() const { return record_; }

@@ -2,7 +2,8 @@
 /// @file interference.h
 /// Interference check of a commanded platform pose (FCL, closed-form and GJK distances): the six
 /// legs as capsules between their joint centres (base anchor to top anchor), the top plate and
-/// the base plate as cylinders; the clearance of every leg–leg pair and of the top plate to the
+/// the base plate as cylinders (the top plate optionally with a central opening: an annulus, see
+/// InterferenceConfig::top_plate_opening_radius_m); the clearance of every leg–leg pair and of the top plate to the
 /// base plate against a minimum. Optional further parts (InterferenceConfig::parts): bounded
 /// primitives (sphere, box, cylinder, cone, capsule) fixed in the base frame (the rig's frame,
 /// the active mechanism hanging from it) or carried by the top (the passive mechanism); every leg
@@ -46,6 +47,14 @@ struct InterferenceConfig {
   double min_clearance_m = 0.02;
   double leg_radius_m = 0.03;
   double top_plate_radius_m = 0.65, top_plate_thickness_m = 0.04;
+  /// Radius of a central opening of the top plate (0: a solid disc). With an opening the plate
+  /// is an annulus against the further parts (a mechanism reaching into a socket recessed into
+  /// the plate): against a sphere exact (closed form in the plane of radius and height); against
+  /// any other shape a ring of kTopPlateRingSegments boxes, each containing its sector of the
+  /// annulus (conservative: the ring reaches at most r_o (1 - cos(pi/N)) into the opening and
+  /// bulges at most R (1/cos(pi/N) - 1) beyond the rim, 0.9 % of each). Against the base plate
+  /// the solid disc stays (conservative). Must be < top_plate_radius_m.
+  double top_plate_opening_radius_m = 0.0;
   double base_plate_radius_m = 1.05, base_plate_thickness_m = 0.05;
   std::vector<InterferencePart> parts;  ///< the rig's frame and the mounted mechanisms (optional)
 };
@@ -53,7 +62,8 @@ struct InterferenceConfig {
 /// See the file comment.
 class InterferenceCheck {
  public:
-  static constexpr int kParts = model::kNumLegs + 2;  ///< leg1..leg6, top_plate, base_plate (then config().parts)
+  static constexpr int kParts = model::kNumLegs + 2;  ///< leg1..leg6, top_plate, base_plate (then the ring, config().parts)
+  static constexpr int kTopPlateRingSegments = 24;    ///< boxes of a top plate with an opening
   struct Result {
     double clearance_m = 0.0;  ///< the smallest distance over the checked pairs
     int part_a = -1, part_b = -1;

@@ -107,6 +107,16 @@ class SafetyMonitor {
   bool checkClearance(double t_s, const model::Pose& top_in_base);
   /// The last clearance checkClearance() computed, m (infinity when the check is off).
   [[nodiscard]] double lastClearance() const { return last_clearance_m_; }
+  /// The smallest clearance checkClearance() has computed since construction, its two parts and
+  /// the time given with it (clearance infinity and parts -1 while none was computed).
+  struct ClearanceMinimum {
+    double clearance_m = std::numeric_limits<double>::infinity();
+    int part_a = -1, part_b = -1;
+    double t_s = 0.0;
+  };
+  [[nodiscard]] const ClearanceMinimum& minClearance() const { return min_clearance_; }
+  /// Name of an interference part (InterferenceCheck::name; "?" when the check is off).
+  [[nodiscard]] const char* interferencePartName(int part) const;
   /// Passivity observer step: the wrench on the active mechanism applied over the step and P's
   /// pose in A at the end of the step.
   bool observe(double t_s, const model::Wrench& wrench_in_A, const model::Pose& P_in_A);
@@ -141,6 +151,7 @@ class SafetyMonitor {
   bool energy_stop_ = true;
   std::shared_ptr<InterferenceCheck> interference_;  ///< null when off
   double last_clearance_m_ = std::numeric_limits<double>::infinity();
+  ClearanceMinimum min_clearance_;
   Fault fault_;
 };
 

@@ -113,6 +113,9 @@ struct ScenarioResult {
   std::string failure;                     ///< the fault that ended the run, when one did
   bool rig_fault = false;
   std::string final_state;
+  /// With an interference check: its two parts at the smallest clearance of the session (the
+  /// clearance itself is quantities["min_clearance_m"]); empty without the check.
+  std::string min_clearance_parts;
   long fk_failures = 0;
   std::vector<FigureOutcome> figures;
   bool passed = false;                     ///< no fault and every judged figure passed (a NOT CHECKED comparison does not count)
