@@ -149,7 +149,9 @@ static void checkSensorIds(Reader& c, const CanConfig& out) {
 /// node on that bus has or that the bus carries (NMT, SYNC, TIME): the executive takes a frame of
 /// the acknowledgement's id on that bus as an acknowledgement in either clock, and the handshake's
 /// frames as the handshake's. All four PDOs of a drive count: only PDO1 is configured, but a real
-/// drive may send its default TPDO2..4.
+/// drive may send its default TPDO2..4. A bus with a CANopen node also keeps CiA 305's LSS ids
+/// (0x7E5 master request, 0x7E4 slave response): dockhil sends no LSS, a service tool on the bus
+/// may, and every LSS slave answers.
 static void checkAckIds(Reader& c, const CanConfig& out) {
   std::vector<std::pair<std::uint32_t, std::string>> used = {
       {io::kCobNmt, "NMT"}, {io::kCobSync, "SYNC"}, {0x100, "TIME"}};
@@ -173,8 +175,13 @@ static void checkAckIds(Reader& c, const CanConfig& out) {
   if (drives)
     used.emplace_back(io::kCobHeartbeatBase + out.master.master_node_id,
                       "the master's heartbeat (node " + std::to_string(out.master.master_node_id) + ")");
-  if (out.sensor.profile == io::FtProfile::kCanopen && out.sensor_bus == out.ack_bus)
+  const bool canopen_sensor = out.sensor.profile == io::FtProfile::kCanopen && out.sensor_bus == out.ack_bus;
+  if (canopen_sensor)
     node(out.sensor.canopen.node_id, "the F/T sensor (node " + std::to_string(out.sensor.canopen.node_id) + ") ");
+  if (drives || canopen_sensor) {
+    used.emplace_back(0x7E5, "LSS (CiA 305) master request");
+    used.emplace_back(0x7E4, "LSS (CiA 305) slave response");
+  }
   const std::pair<std::uint32_t, const char*> mine[] = {
       {out.lockstep_ack_id, "the lockstep acknowledgement (can.lockstep_ack_id)"},
       {out.lockstep_ack_id + io::kRigCaseRequestOffset, "the rig-case request (can.lockstep_ack_id + 1)"},

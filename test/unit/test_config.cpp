@@ -872,6 +872,9 @@ TEST(RigConfig, AckAndRigCaseIdsRefuseTheAckBusCanopenIds) {
       {"0x600", "", "the rig-case request (can.lockstep_ack_id + 1), id 0x601", "drive 1 (node 1) SDO request", "leg1"},
       {"0x6FF", "", "the rig-case reply (can.lockstep_ack_id + 2), id 0x701", "drive 1 (node 1) heartbeat", "leg1"},
       {"0x77D", "", "the rig-case reply (can.lockstep_ack_id + 2), id 0x77F", "the master's heartbeat (node 127)", "leg1"},
+      // CiA 305 LSS on a bus with CANopen nodes: 0x7E5 master to slaves, 0x7E4 slaves to master.
+      {"0x7E5", "", "the lockstep acknowledgement (can.lockstep_ack_id), id 0x7E5", "LSS (CiA 305) master request", "leg1"},
+      {"0x7E3", "", "the rig-case request (can.lockstep_ack_id + 1), id 0x7E4", "LSS (CiA 305) slave response", "leg1"},
       // Drive 3 (node 3) and its bus: 0x383 is its TPDO3.
       {"0x382", "\n  lockstep_ack_bus: leg3", "the rig-case request (can.lockstep_ack_id + 1), id 0x383",
        "drive 3 (node 3) TPDO3", "leg3"},
