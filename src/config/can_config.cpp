@@ -99,22 +99,55 @@ std::string configPath(const Reader& r, const std::string& key, const std::strin
 
 }  // namespace
 
-/// The F/T sensor's CAN ids on its bus must not be any id the master or a drive on that bus uses
-/// (the rig hands a frame to the sensor driver first: a shared id would swallow a drive's TPDO
-/// and show up as a misleading TPDO timeout), nor the lockstep acknowledgement on its bus.
-static void checkSensorIds(Reader& c, const CanConfig& out) {
-  if (out.sensor.profile == io::FtProfile::kCanopen) return;  // a CANopen node: its node id is checked above
-  std::vector<std::pair<std::uint32_t, std::string>> used = {{0x000, "NMT"}, {0x080, "SYNC"}};
-  used.emplace_back(0x700 + out.master.master_node_id, "the master's heartbeat");
+using IdUsers = std::vector<std::pair<std::uint32_t, std::string>>;
+
+/// The ids of CiA 301's predefined connection set on `bus`: NMT, SYNC and TIME; per drive on it
+/// its EMCY, TPDO1..4, RPDO1..4 (only PDO1 is configured, but a real drive may send its default
+/// TPDO2..4), SDO reply and request, heartbeat; with a drive, the master's heartbeat; the same
+/// node ids of a CANopen F/T sensor on it when `with_canopen_sensor`; and, with any CANopen node,
+/// CiA 305's LSS ids (0x7E5 master request, 0x7E4 slave response: dockhil sends no LSS, a service
+/// tool on the bus may, and every LSS slave answers).
+static IdUsers predefinedIds(const CanConfig& out, int bus, bool with_canopen_sensor) {
+  IdUsers used = {{io::kCobNmt, "NMT"}, {io::kCobSync, "SYNC"}, {0x100, "TIME"}};
+  auto node = [&](unsigned n, const std::string& who) {
+    for (const auto& [base, what] : std::initializer_list<std::pair<std::uint32_t, const char*>>{
+             {io::kCobEmcyBase, "EMCY"},
+             {0x180, "TPDO1"}, {0x280, "TPDO2"}, {0x380, "TPDO3"}, {0x480, "TPDO4"},
+             {0x200, "RPDO1"}, {0x300, "RPDO2"}, {0x400, "RPDO3"}, {0x500, "RPDO4"},
+             {io::kCobSdoResponseBase, "SDO reply"}, {io::kCobSdoRequestBase, "SDO request"},
+             {io::kCobHeartbeatBase, "heartbeat"}})
+      used.emplace_back(base + n, who + what);
+  };
+  bool drives = false;
   for (std::size_t i = 0; i < out.master.drives.size(); ++i) {
     const auto& d = out.master.drives[i];
-    if (d.port != out.sensor_bus) continue;
-    const std::string who = "drive " + std::to_string(i + 1) + " (node " + std::to_string(d.node_id) + ") ";
-    for (const auto& [base, what] : std::initializer_list<std::pair<std::uint32_t, const char*>>{
-             {0x080, "EMCY"}, {0x180, "TPDO1"}, {0x200, "RPDO1"}, {0x580, "SDO reply"}, {0x600, "SDO request"},
-             {0x700, "heartbeat"}})
-      used.emplace_back(base + d.node_id, who + what);
+    if (d.port != bus) continue;
+    drives = true;
+    node(d.node_id, "drive " + std::to_string(i + 1) + " (node " + std::to_string(d.node_id) + ") ");
   }
+  // The master's boot-up and heartbeat go on every bus with a drive.
+  if (drives)
+    used.emplace_back(io::kCobHeartbeatBase + out.master.master_node_id,
+                      "the master's heartbeat (node " + std::to_string(out.master.master_node_id) + ")");
+  const bool canopen_sensor =
+      with_canopen_sensor && out.sensor.profile == io::FtProfile::kCanopen && out.sensor_bus == bus;
+  if (canopen_sensor)
+    node(out.sensor.canopen.node_id, "the F/T sensor (node " + std::to_string(out.sensor.canopen.node_id) + ") ");
+  if (drives || canopen_sensor) {
+    used.emplace_back(0x7E5, "LSS (CiA 305) master request");
+    used.emplace_back(0x7E4, "LSS (CiA 305) slave response");
+  }
+  return used;
+}
+
+/// The F/T sensor's CAN ids on its bus must not be any id the master or a drive on that bus uses
+/// or the bus carries (predefinedIds: the rig hands a frame to the sensor driver first, so a shared
+/// id would swallow a drive's frame and show up as a misleading timeout), nor the lockstep
+/// acknowledgement and the rig-case frames on its bus.
+static void checkSensorIds(Reader& c, const CanConfig& out) {
+  if (out.sensor.profile == io::FtProfile::kCanopen) return;  // a CANopen node: its node id is checked above
+  IdUsers used = predefinedIds(out, out.sensor_bus, false);
+  used.emplace_back(io::kCobHeartbeatBase + out.master.master_node_id, "the master's heartbeat");
   if (out.ack_bus == out.sensor_bus) {
     used.emplace_back(out.lockstep_ack_id, "the lockstep acknowledgement");
     // The rig-case handshake's frames (io/rig_case.h) on the acknowledgement's bus.
@@ -145,43 +178,12 @@ static void checkSensorIds(Reader& c, const CanConfig& out) {
 }
 
 /// The lockstep acknowledgement and the rig-case request and reply (io/rig_case.h) on the
-/// acknowledgement's bus must not be an identifier of CiA 301's predefined connection set that a
-/// node on that bus has or that the bus carries (NMT, SYNC, TIME): the executive takes a frame of
-/// the acknowledgement's id on that bus as an acknowledgement in either clock, and the handshake's
-/// frames as the handshake's. All four PDOs of a drive count: only PDO1 is configured, but a real
-/// drive may send its default TPDO2..4. A bus with a CANopen node also keeps CiA 305's LSS ids
-/// (0x7E5 master request, 0x7E4 slave response): dockhil sends no LSS, a service tool on the bus
-/// may, and every LSS slave answers.
+/// acknowledgement's bus must not be an id of CiA 301's predefined connection set on that bus
+/// (predefinedIds, a CANopen F/T sensor's included): the executive takes a frame of the
+/// acknowledgement's id on that bus as an acknowledgement in either clock, and the handshake's
+/// frames as the handshake's.
 static void checkAckIds(Reader& c, const CanConfig& out) {
-  std::vector<std::pair<std::uint32_t, std::string>> used = {
-      {io::kCobNmt, "NMT"}, {io::kCobSync, "SYNC"}, {0x100, "TIME"}};
-  auto node = [&](unsigned n, const std::string& who) {
-    for (const auto& [base, what] : std::initializer_list<std::pair<std::uint32_t, const char*>>{
-             {io::kCobEmcyBase, "EMCY"},
-             {0x180, "TPDO1"}, {0x280, "TPDO2"}, {0x380, "TPDO3"}, {0x480, "TPDO4"},
-             {0x200, "RPDO1"}, {0x300, "RPDO2"}, {0x400, "RPDO3"}, {0x500, "RPDO4"},
-             {io::kCobSdoResponseBase, "SDO reply"}, {io::kCobSdoRequestBase, "SDO request"},
-             {io::kCobHeartbeatBase, "heartbeat"}})
-      used.emplace_back(base + n, who + what);
-  };
-  bool drives = false;
-  for (std::size_t i = 0; i < out.master.drives.size(); ++i) {
-    const auto& d = out.master.drives[i];
-    if (d.port != out.ack_bus) continue;
-    drives = true;
-    node(d.node_id, "drive " + std::to_string(i + 1) + " (node " + std::to_string(d.node_id) + ") ");
-  }
-  // The master's boot-up and heartbeat go on every bus with a drive.
-  if (drives)
-    used.emplace_back(io::kCobHeartbeatBase + out.master.master_node_id,
-                      "the master's heartbeat (node " + std::to_string(out.master.master_node_id) + ")");
-  const bool canopen_sensor = out.sensor.profile == io::FtProfile::kCanopen && out.sensor_bus == out.ack_bus;
-  if (canopen_sensor)
-    node(out.sensor.canopen.node_id, "the F/T sensor (node " + std::to_string(out.sensor.canopen.node_id) + ") ");
-  if (drives || canopen_sensor) {
-    used.emplace_back(0x7E5, "LSS (CiA 305) master request");
-    used.emplace_back(0x7E4, "LSS (CiA 305) slave response");
-  }
+  const IdUsers used = predefinedIds(out, out.ack_bus, true);
   const std::pair<std::uint32_t, const char*> mine[] = {
       {out.lockstep_ack_id, "the lockstep acknowledgement (can.lockstep_ack_id)"},
       {out.lockstep_ack_id + io::kRigCaseRequestOffset, "the rig-case request (can.lockstep_ack_id + 1)"},

@@ -841,6 +841,30 @@ TEST(RigConfig, RigCaseIdsAreElevenBitAndReserved) {
   EXPECT_NO_THROW((void)loadRigConfig(writeVariant("ack_sensor_other.yaml", replaceOnce(ref, "    command_id: 0x064", "    command_id: 0x6F1"))));
 }
 
+// The F/T sensor's ids may not be any id of CiA 301's predefined connection set on its bus (the
+// rig hands a frame to the sensor driver first): in the reference the sensor is on leg6 with
+// drive 6 (node 6), its command id 0x064. By hand from the table: TPDO2 of node 6 is 0x286, RPDO3
+// 0x406, TPDO4 0x486; TIME 0x100; CiA 305's LSS 0x7E4 and 0x7E5 on a bus with a CANopen node.
+TEST(RigConfig, TheSensorsIdsRefuseEveryPredefinedIdOfItsBus) {
+  const std::string ref = readFile(kRef);
+  for (const auto& [id, what] : std::vector<std::pair<std::string, std::string>>{
+           {"0x286", "drive 6 (node 6) TPDO2"}, {"0x406", "drive 6 (node 6) RPDO3"}, {"0x486", "drive 6 (node 6) TPDO4"},
+           {"0x100", "TIME"}, {"0x7E4", "LSS (CiA 305) slave response"}, {"0x7E5", "LSS (CiA 305) master request"}}) {
+    const std::string t = replaceOnce(ref, "    command_id: 0x064", "    command_id: " + id);
+    const std::string pth = writeVariant("sensor_cob_" + id + ".yaml", t);
+    std::string e;
+    try {
+      (void)loadRigConfig(pth);
+    } catch (const ConfigError& x) {
+      e = x.what();
+    }
+    EXPECT_NE(e.find(pth + ":"), std::string::npos) << id << ": " << e;
+    EXPECT_NE(e.find("the F/T sensor's id " + id + " is also " + what + " on its bus"), std::string::npos) << id << ": " << e;
+  }
+  // Node 5's TPDO2 (drive 5 is on leg5) is free on leg6.
+  EXPECT_NO_THROW((void)loadRigConfig(writeVariant("sensor_cob_285.yaml", replaceOnce(ref, "    command_id: 0x064", "    command_id: 0x285"))));
+}
+
 // The lockstep acknowledgement and the rig-case request and reply (can.lockstep_ack_id, + 1, + 2)
 // may not be an identifier of CiA 301's predefined connection set in use on the acknowledgement's
 // bus. The colliding ids below are derived by hand from the table (platform-facts.md "CANopen
