@@ -42,13 +42,17 @@ def plot_one(r, out_dir):
     ax_a.set_ylabel("attitude (deg)")
     ax_a.legend(fontsize=7, ncol=3)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if legs.ndim != 2:  # the multibody backend: no platform, no legs
+        ax_l.text(0.5, 0.5, "no platform (rig-less multibody reference)", ha="center", transform=ax_l.transAxes)
+        legs = np.zeros((0, 0))
     for i in range(legs.shape[1]):
         c = colours[i % len(colours)]
         ax_l.plot(t, 1e3 * (legs[:, i] - legs[0, i]), "-", color=c, lw=1, label=f"leg {i + 1}")
         ax_l.plot(t, 1e3 * (targets[:, i] - legs[0, i]), ":", color=c, lw=1)
     ax_l.set_ylabel("leg - start (mm)\n(dotted: target)")
     ax_l.set_xlabel("time from the start of the run (s)")
-    ax_l.legend(fontsize=7, ncol=6)
+    if legs.shape[1]:
+        ax_l.legend(fontsize=7, ncol=6)
     for ax in (ax_f, ax_p, ax_a, ax_l):
         ax.grid(True, alpha=0.3)
         if r.get("captured") and r.get("capture_time_s") is not None:

@@ -14,20 +14,26 @@
 #include "app_common.h"
 #include "dockhil/hil/can_rig.h"
 #include "dockhil/validation/scenario.h"
+#include "dockhil/validation/scenario_multibody.h"
 
 namespace dockhil::app {
 
 const char* kScenarioUsage =
     "  scenario    Run docking scenarios in six degrees of freedom (config/scenarios/*.yaml,\n"
     "              docs/scenarios.md): dockhil scenario run FILE... [--set KEY=VALUE]\n"
-    "              [--json FILE] [--no-series] [--plot DIR] [--backend inprocess|can]\n"
-    "              [--connect-timeout S].\n"
+    "              [--json FILE] [--no-series] [--plot DIR] [--backend inprocess|can|multibody]\n"
+    "              [--connect-timeout S] [--step S].\n"
     "              Prints capture and its time, peak contact force and torque, buffer force, the\n"
     "              final relative state and one PASS/FAIL line per published figure. Exit status\n"
     "              0 every figure passed, 1 a figure failed, 2 usage/config (or only the --plot failed),\n"
     "              4 a limit or rig fault. A comparison with a scenario not in this batch is NOT CHECKED:\n"
     "              neither a pass nor a failure.\n"
     "              --backend can: against `dockhil-vrig --scenario FILE` on the rig's vcan buses.\n"
+    "              --backend multibody: the rig-less reference (no HIL): the two spacecraft and the\n"
+    "              mechanisms' contact integrated together, as seed 000's ADAMS co-simulation; no\n"
+    "              platform, sensor, compensation or executive, so no --set or --connect-timeout.\n"
+    "              --step S: its first contact sub-step (default 1e-5 s), halved until the peak\n"
+    "              contact force changes by < 1 %.\n"
     "              --plot DIR: one PNG per scenario in DIR (force components, relative pose,\n"
     "              legs; tools/plot_scenario.py, matplotlib; the series go to --json or\n"
     "              DIR/scenarios.json).\n";
@@ -41,7 +47,10 @@ struct ScenarioOptions {
   std::string plot;
   bool series = true;
   bool can = false;
+  bool multibody = false;
   double connect_timeout_s = 10.0;
+  bool connect_timeout_given = false;
+  double step_s = 0.0;  ///< --step (multibody only); 0: not given
 };
 
 ScenarioOptions parse(int argc, char** argv) {
@@ -60,10 +69,16 @@ ScenarioOptions parse(int argc, char** argv) {
       o.series = false;
     } else if (a == "--backend") {
       const std::string b = value("--backend");
-      if (b != "inprocess" && b != "can") throw UsageError("--backend must be inprocess or can, not '" + b + "'");
+      if (b != "inprocess" && b != "can" && b != "multibody")
+        throw UsageError("--backend must be inprocess, can or multibody, not '" + b + "'");
       o.can = b == "can";
+      o.multibody = b == "multibody";
     } else if (a == "--connect-timeout") {
       o.connect_timeout_s = parseSeconds("--connect-timeout", value("--connect-timeout"));
+      o.connect_timeout_given = true;
+    } else if (a == "--step") {
+      o.step_s = parseSeconds("--step", value("--step"));
+      if (!(o.step_s > 0.0) || o.step_s > 1e-3) throw UsageError("--step: the contact sub-step must be > 0 and at most 1e-3 s");
     } else if (a == "-h" || a == "--help") {
       std::fputs(kScenarioUsage, stdout);
       std::exit(0);
@@ -75,6 +90,16 @@ ScenarioOptions parse(int argc, char** argv) {
   }
   if (o.files.empty()) throw UsageError("scenario run needs at least one scenario FILE");
   if (!o.plot.empty() && !o.series) throw UsageError("--plot needs the series (drop --no-series)");
+  if (o.multibody) {
+    // The rig-less reference has no rig: what configures one would not act.
+    if (!o.overrides.empty())
+      throw UsageError("--set " + o.overrides.front() +
+                       ": --backend multibody has no rig (platform, actuators, sensor, compensation, executive, CAN), "
+                       "so the rig's keys do not act on it; change the scenario file instead");
+    if (o.connect_timeout_given) throw UsageError("--connect-timeout is a CAN option; --backend multibody has no buses");
+  } else if (o.step_s > 0.0) {
+    throw UsageError("--step is the multibody backend's contact sub-step; it needs --backend multibody");
+  }
   if (o.can && o.files.size() != 1)
     throw UsageError("--backend can runs one scenario per virtual rig session (dockhil-vrig --scenario FILE)");
   return o;
@@ -112,6 +137,13 @@ void print(const validation::ScenarioResult& r) {
   if (r.quantities.count("min_clearance_m") != 0)
     std::printf("  interference         smallest clearance %.4f m (%s; the check's whole session)\n", q("min_clearance_m"),
                 r.min_clearance_parts.c_str());
+  if (r.backend == "multibody") {
+    std::printf("  reference            rig-less (no HIL): the two bodies and the contact integrated together, no platform,\n"
+                "                       sensor, compensation or executive; contact sub-step %.3g s (at %.3g s the peak force\n"
+                "                       was %.1f N, %.3g %% off), %.0f sub-steps (%.0f in contact), %.3f s simulated\n",
+                q("multibody_step_s"), q("multibody_coarse_step_s"), q("multibody_coarse_peak_contact_force_N"),
+                100.0 * q("multibody_peak_change"), q("multibody_substeps"), q("multibody_contact_substeps"), q("final_time_s"));
+  }
   if (!r.failure.empty()) std::printf("  FAULT                %s\n", r.failure.c_str());
   for (const auto& f : r.figures) std::printf("  %s\n", f.text.c_str());
   const auto unjudged = std::count_if(r.figures.begin(), r.figures.end(), [](const auto& f) { return !f.judged; });
@@ -143,6 +175,12 @@ int runScenarioCommand(int argc, char** argv) {
     validation::ScenarioSpec spec = validation::loadScenario(file, o.overrides);
     const model::StewartGeometry g = validation::resolveScenario(spec);
     const model::StewartKinematics kin(g);
+    if (o.multibody) {
+      validation::MultibodyOptions mo;
+      if (o.step_s > 0.0) mo.contact_step_s = o.step_s;
+      results.push_back(validation::runScenarioMultibody(spec, mo, o.series && !o.json.empty()));
+      continue;
+    }
     if (!o.can) {
       results.push_back(validation::runScenario(spec, kin, o.series && !o.json.empty()));
       continue;
@@ -168,6 +206,8 @@ int runScenarioCommand(int argc, char** argv) {
   for (const auto& r : results) {
     print(r);
     all.push_back(validation::toJsonValue(r, o.series));
+    if (r.backend == "multibody")
+      all.back()["reference"] = "rig-less multibody reference (no HIL): the two bodies and the mechanisms' contact integrated together";
     fault = fault || r.rig_fault;
     passed = passed && r.passed;
   }

@@ -29,6 +29,12 @@ add_library(dockhil::plant ALIAS dockhil_plant)
 target_include_directories(dockhil_plant PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(dockhil_plant PUBLIC dockhil_types dockhil_kinematics dockhil_contact Eigen3::Eigen PRIVATE dockhil_options)
 
+# The rig-less multibody reference (multibody.h): the two bodies and the geometric contact together.
+add_library(dockhil_multibody multibody.cpp)
+add_library(dockhil::multibody ALIAS dockhil_multibody)
+target_include_directories(dockhil_multibody PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(dockhil_multibody PUBLIC dockhil_types dockhil_dynamics dockhil_contact Eigen3::Eigen PRIVATE dockhil_options)
+
 add_library(dockhil_model INTERFACE)
 add_library(dockhil::model ALIAS dockhil_model)
-target_link_libraries(dockhil_model INTERFACE dockhil_dynamics dockhil_kinematics dockhil_compensation dockhil_plant)
+target_link_libraries(dockhil_model INTERFACE dockhil_dynamics dockhil_kinematics dockhil_compensation dockhil_plant dockhil_multibody)

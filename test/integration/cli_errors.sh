@@ -90,7 +90,16 @@ expect 2 "unknown option '--bogus' for scenario run" -- scenario run --bogus con
 expect 2 "cannot open the configuration file" -- scenario run /nonexistent.yaml
 expect 2 "set spacecraft.passive.mass_kg=3: the scenario file gives the rig's spacecraft section" -- \
   scenario run config/scenarios/seed000_frontal.yaml --set spacecraft.passive.mass_kg=3
-expect 2 "--backend must be inprocess or can" -- scenario run config/scenarios/seed001_condition1.yaml --backend serial
+expect 2 "--backend must be inprocess, can or multibody" -- scenario run config/scenarios/seed001_condition1.yaml --backend serial
+# The rig-less reference (--backend multibody) has no rig: the rig's keys and CAN options are refused.
+expect 2 "--set compensation.mode=none: --backend multibody has no rig" -- \
+  scenario run config/scenarios/seed000_frontal.yaml --backend multibody --set compensation.mode=none
+expect 2 "--connect-timeout is a CAN option; --backend multibody has no buses" -- \
+  scenario run config/scenarios/seed000_frontal.yaml --backend multibody --connect-timeout 5
+expect 2 "--step is the multibody backend's contact sub-step; it needs --backend multibody" -- \
+  scenario run config/scenarios/seed000_frontal.yaml --step 1e-5
+expect 2 "--step: the contact sub-step must be > 0 and at most 1e-3 s" -- \
+  scenario run config/scenarios/seed000_frontal.yaml --backend multibody --step 0.01
 # A limit the scenario hits ends the run as the fault it is (exit 4), with the figure lines.
 # Condition 1: the 560 N thrust takes the relative speed to 0.48 m/s by the capture (0.84 s),
 # at the URDF's 0.5 m/s (the file ends the run at the capture: done, exit 0); with the legs

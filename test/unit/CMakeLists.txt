@@ -74,3 +74,5 @@ dockhil_add_test(NAME test_calibrate SOURCES test_calibrate.cpp LIBS dockhil::va
 # The model includes only model headers; io only io headers and model/types.h.
 add_test(NAME include_rules COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/include_rules.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(include_rules PROPERTIES LABELS "unit")
+# The rig-less multibody reference (issue 10): Hertz impact of two free bodies and momentum conservation.
+dockhil_add_test(NAME test_multibody SOURCES test_multibody.cpp LIBS dockhil::multibody dockhil::validation LABELS unit)

@@ -1,0 +1,230 @@
+// The rig-less multibody reference (model/multibody.h, validation/scenario_multibody.h) against
+// independent references: the Hertz impact of a sphere on a plane between two free bodies (peak
+// force K δmax^1.5 with δmax = (5 μ v² / (4 K))^(2/5), μ the reduced mass, and the contact
+// duration 2 δmax/v ∫0^1 (1 − x^(5/2))^(-1/2) dx ≈ 2.94 δmax/v, computed here by quadrature), the
+// conservation of the total linear momentum through a frictionless off-centre impact without
+// thrust, and the same Hertz case as a scenario file through the runner (its sub-step halving).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <unistd.h>
+
+#include "dockhil/model/multibody.h"
+#include "dockhil/validation/scenario_multibody.h"
+
+namespace dockhil::model {
+namespace {
+
+using contact::ShapeSpec;
+using contact::ShapeType;
+
+// ∫0^1 (1 - x^{5/2})^{-1/2} dx, by x = 1 - u² (no end-point singularity) and Simpson's rule.
+double hertzDurationIntegral() {
+  auto f = [](double u) {
+    if (u == 0.0) return 2.0 / std::sqrt(2.5);
+    return 2.0 * u / std::sqrt(1.0 - std::pow(1.0 - u * u, 2.5));
+  };
+  const int n = 20000;
+  double s = f(0.0) + f(1.0);
+  for (int i = 1; i < n; ++i) s += (i % 2 ? 4.0 : 2.0) * f(static_cast<double>(i) / n);
+  return s / (3.0 * n);
+}
+
+constexpr double kE = 210e9, kNu = 0.3, kR = 0.01;
+
+BodyParams body(double m, double port_z) {
+  BodyParams b;
+  b.mass_kg = m;
+  b.inertia_kgm2 = Mat3::Identity() * 0.05 * m;
+  b.inertia_kgm2(2, 2) = 0.03 * m;
+  b.port_in_body.position_m = Vec3(0.0, 0.0, port_z);
+  return b;
+}
+
+// A steel sphere of radius kR on the active side at `at` (in A), a steel plane on the passive
+// side, its face P's z = 0 facing A (a 1 m box behind it).
+MultibodyParams sphereOnPlane(double m1, double m2, const Vec3& at, double mu) {
+  MultibodyParams p;
+  p.active = body(m1, 0.1);
+  p.passive = body(m2, -0.1);
+  ShapeSpec s;
+  s.name = "ball";
+  s.type = ShapeType::kSphere;
+  s.radius_m = kR;
+  s.pose.position_m = at;
+  p.geometry.active.name = "ball";
+  p.geometry.active.material = {kE, kNu};
+  p.geometry.active.shapes = {s};
+  ShapeSpec h;  // a flat box face (the distance query gives its gap; a halfspace has none)
+  h.name = "plane";
+  h.type = ShapeType::kBox;
+  h.box_size_m = Vec3(1.0, 1.0, 0.1);
+  h.pose.position_m = Vec3(0.0, 0.0, 0.05);
+  p.geometry.passive.name = "plane";
+  p.geometry.passive.material = {kE, kNu};
+  p.geometry.passive.shapes = {h};
+  p.geometry.law.law = contact::NormalLaw::kHertz;
+  p.geometry.law.friction_mu = mu;
+  return p;
+}
+
+// The active body at rest at the origin, the passive with P at `P_in_A` moving at v_P (in A = I) and turning at w.
+void start(MultibodyModel& m, const Pose& P_in_A, const Vec3& v_P, const Vec3& w = Vec3::Zero()) {
+  BodyState a, p;
+  const Pose A_in_I = Pose{a.position_m, a.attitude} * m.params().active.port_in_body;
+  const Pose B2 = A_in_I * P_in_A * m.params().passive.port_in_body.inverse();
+  p.position_m = B2.position_m;
+  p.attitude = B2.orientation;
+  p.rate_radps = p.attitude.conjugate() * w;
+  p.velocity_mps = v_P - w.cross((A_in_I * P_in_A).position_m - p.position_m);
+  m.reset(0.0, a, p);
+}
+
+struct Impact {
+  double peak_N = 0.0, duration_s = 0.0, v_out_mps = 0.0;
+  Vec3 momentum0 = Vec3::Zero(), momentum1 = Vec3::Zero();
+  double energy0 = 0.0, energy1 = 0.0;
+  double max_momentum_error = 0.0;
+};
+
+Impact collide(MultibodyModel& m, double t_max) {
+  Impact r;
+  r.momentum0 = m.pair().linearMomentum();
+  r.energy0 = m.pair().kineticEnergy();
+  double t_first = -1.0, t_last = -1.0;
+  while (m.time() < t_max) {
+    m.step(t_max);
+    const double f = m.load().force_N.norm();
+    if (f > 0.0) {
+      if (t_first < 0.0) t_first = m.time();
+      t_last = m.time();
+      r.peak_N = std::max(r.peak_N, f);
+    } else if (t_first >= 0.0 && m.contactState().gap_m > 1e-6) {
+      break;
+    }
+    r.max_momentum_error = std::max(r.max_momentum_error, (m.pair().linearMomentum() - r.momentum0).norm());
+  }
+  r.duration_s = t_last - t_first;
+  r.v_out_mps = m.relative().twist_in_A.linear_mps.z();
+  r.momentum1 = m.pair().linearMomentum();
+  r.energy1 = m.pair().kineticEnergy();
+  return r;
+}
+
+TEST(Multibody, HertzImpactOfTwoFreeBodiesMatchesTheory) {
+  const double m1 = 3.0, m2 = 2.0, v = 0.1;
+  const double mu = m1 * m2 / (m1 + m2);
+  const double e_star = kE / (2.0 * (1.0 - kNu * kNu));
+  const double K = 4.0 / 3.0 * e_star * std::sqrt(kR);
+  const double d_max = std::pow(5.0 * mu * v * v / (4.0 * K), 0.4);
+  const double f_max = K * std::pow(d_max, 1.5);
+  const double t_c = 2.0 * hertzDurationIntegral() * d_max / v;
+  EXPECT_NEAR(t_c / (d_max / v), 2.94, 0.005);
+  // The ball's centre on both bodies' axis: a central impact, no rotation.
+  MultibodyParams p = sphereOnPlane(m1, m2, Vec3::Zero(), 0.0);
+  p.contact_step_s = t_c / 500.0;
+  MultibodyModel m(p);
+  ASSERT_NEAR(m.geometry().pairStiffness(0, 0), K, 1e-9 * K);
+  Pose P;
+  P.position_m = Vec3(0.0, 0.0, kR + 2e-4);  // 0.2 mm apart: a free flight first (conservative advancement)
+  start(m, P, Vec3(0.0, 0.0, -v));
+  const Impact r = collide(m, 0.05);
+  EXPECT_NEAR(r.peak_N / f_max, 1.0, 0.01) << "peak " << r.peak_N << " N, theory " << f_max << " N";
+  EXPECT_NEAR(r.duration_s / t_c, 1.0, 0.01) << "duration " << r.duration_s << " s, theory " << t_c << " s";
+  EXPECT_NEAR(r.v_out_mps / v, 1.0, 1e-3);  // elastic: they separate at the closing speed
+  EXPECT_NEAR(r.energy1 / r.energy0, 1.0, 1e-3);
+  EXPECT_LT(r.max_momentum_error, 1e-9 * r.momentum0.norm());
+  // The free flight before the contact took long sub-steps, the contact the fixed one.
+  EXPECT_LT(m.steps(), m.contactSteps() + 200);
+  EXPECT_GT(m.steps() - m.contactSteps(), 0);
+}
+
+TEST(Multibody, FrictionlessOffCentreImpactConservesTheTotalLinearMomentum) {
+  // Off the axis, with a lateral and an angular relative velocity: the bodies turn and slide, the
+  // normal is tilted; no friction, no thrust: the total linear momentum of the pair is constant.
+  MultibodyParams p = sphereOnPlane(12.9, 2.0, Vec3(0.04, -0.03, 0.0), 0.0);
+  p.contact_step_s = 2e-7;
+  MultibodyModel m(p);
+  Pose P;
+  P.orientation = Quat(Eigen::AngleAxisd(0.05, Vec3(1.0, 1.0, 0.0).normalized()));
+  // The tilted plane (through P's origin, normal P's z) 10 µm from the ball: n·(p − c) = R + gap.
+  const Vec3 c(0.04, -0.03, 0.0), n = P.orientation * Vec3::UnitZ();
+  const double px = 0.01, py = 0.005;
+  P.position_m = Vec3(px, py, c.z() + (kR + 1e-5 - n.x() * (px - c.x()) - n.y() * (py - c.y())) / n.z());
+  start(m, P, Vec3(0.02, -0.01, -0.1), Vec3(0.1, -0.2, 0.3));
+  const Vec3 v2_before = m.pair().passive().velocity_mps;
+  const Impact r = collide(m, 0.02);
+  ASSERT_GT(r.peak_N, 10.0);  // it did collide
+  EXPECT_LT(r.max_momentum_error, 1e-9 * r.momentum0.norm())
+      << "momentum " << r.momentum0.transpose() << " -> " << r.momentum1.transpose();
+  // The impact changed each body's momentum by far more than that.
+  EXPECT_GT((m.pair().passive().velocity_mps - v2_before).norm(), 0.05);
+  EXPECT_GT(m.pair().passive().rate_radps.norm(), 0.0);
+  EXPECT_NEAR(r.energy1 / r.energy0, 1.0, 1e-3);  // elastic and frictionless
+}
+
+TEST(Multibody, BadStepsAreRefused) {
+  MultibodyParams p = sphereOnPlane(1.0, 1.0, Vec3::Zero(), 0.0);
+  p.contact_step_s = 0.0;
+  EXPECT_THROW(MultibodyModel{p}, MultibodyError);
+  p.contact_step_s = 1e-4;
+  p.max_step_s = 1e-5;
+  EXPECT_THROW(MultibodyModel{p}, MultibodyError);
+}
+
+}  // namespace
+}  // namespace dockhil::model
+
+namespace dockhil::validation {
+namespace {
+
+TEST(ScenarioMultibody, HertzScenarioFileGivesTheTheorysPeakWithAVerifiedStep) {
+  // The same two bodies as a scenario file (a steel ball on the active port's axis, a steel
+  // plane on the passive's, 0.1 m/s closing), through the runner and its sub-step halving.
+  const auto dir = std::filesystem::temp_directory_path() / ("dockhil_test_multibody_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string file = (dir / "hertz.yaml").string();
+  std::ofstream(file) << "name: hertz\nsource: test\n"
+                         "rig: " DOCKHIL_SOURCE_DIR "/config/validation.yaml\n"
+                         "spacecraft:\n"
+                         "  active: {mass_kg: 3.0, inertia_kgm2: [[0.15, 0, 0], [0, 0.15, 0], [0, 0, 0.09]],\n"
+                         "           port_in_body: {position_m: [0, 0, 0.1]}}\n"
+                         "  passive: {mass_kg: 2.0, inertia_kgm2: [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.06]],\n"
+                         "            port_in_body: {position_m: [0, 0, -0.1]}}\n"
+                         "initial:\n"
+                         "  P_in_A: {position_m: [0.0, 0.0, 0.0102]}\n"
+                         "  twist_in_A: {linear_mps: [0.0, 0.0, -0.1], angular_radps: [0.0, 0.0, 0.0]}\n"
+                         "duration_s: 0.006\n"
+                         "contact:\n"
+                         "  model: geometric\n"
+                         "  law: {type: hertz}\n"
+                         "  active: {name: ball, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
+                         "           shapes: [{name: ball, type: sphere, radius_m: 0.01}]}\n"
+                         "  passive: {name: plane, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
+                         "            shapes: [{name: plane, type: halfspace, pose: {rpy_rad: [3.141592653589793, 0, 0]}}]}\n";
+  const ScenarioSpec spec = loadScenario(file);
+  MultibodyOptions o;
+  o.contact_step_s = 4e-6;
+  const ScenarioResult r = runScenarioMultibody(spec, o, true);
+  ASSERT_TRUE(r.failure.empty()) << r.failure;
+  EXPECT_EQ(r.backend, "multibody");
+  const double mu = 1.2, v = 0.1, K = 4.0 / 3.0 * 210e9 / (2.0 * 0.91) * std::sqrt(0.01);
+  const double f_max = K * std::pow(std::pow(5.0 * mu * v * v / (4.0 * K), 0.4), 1.5);
+  EXPECT_NEAR(r.quantities.at("peak_contact_force_N") / f_max, 1.0, 0.01);
+  EXPECT_LT(r.quantities.at("multibody_peak_change"), 0.01);
+  EXPECT_DOUBLE_EQ(r.quantities.at("multibody_step_s") * 2.0, r.quantities.at("multibody_coarse_step_s"));
+  // After the elastic impact they separate at the closing speed.
+  EXPECT_NEAR(r.quantities.at("final_speed_mps") / v, 1.0, 1e-3);
+  // Series per loop period (1 ms), no platform.
+  EXPECT_EQ(r.series.t_s.size(), 7u);
+  EXPECT_TRUE(r.series.leg_m.empty());
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace dockhil::validation
+
