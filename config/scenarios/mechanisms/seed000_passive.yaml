@@ -19,4 +19,4 @@ shapes:
      pose: {position_m: [-0.037652, -0.082185, 0.035657], rpy_rad: [0.7853981634, 0.0, 4.1887902048]}}
   - {name: groove3b, type: box, size_m: [0.12, 0.02, 0.004], curvature_radius_m: 0.0,
      pose: {position_m: [-0.052348, -0.073700, 0.035657], rpy_rad: [-0.7853981634, 0.0, 4.1887902048]}}
-  - {name: matching_surface, type: box, size_m: [0.3, 0.3, 0.01], pose: {position_m: [0.0, 0.0, -0.005]}}
+  - {name: matching_surface, type: box, size_m: [0.3, 0.3, 0.01], pose: {position_m: [0.0, 0.0, 0.005]}}
