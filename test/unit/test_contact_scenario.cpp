@@ -353,13 +353,14 @@ TEST(Scenario, TheMountedMechanismsInTheInterferenceCheckLeaveTheDockingRunAlone
   // Its smallest clearance is the legs' own (leg 4 and 5, as the reference run's), not a mechanism's.
   EXPECT_EQ(checked.min_clearance_parts, "leg4 and leg5");
   EXPECT_GT(checked.quantities.at("min_clearance_m"), 0.1);
-  // A post of the frame 0.1 m beside the passive mechanism's matching surface (0.3 m square, at
-  // the start pose P = A + 0.05 z), a clearance of 0.12 m (the legs' own pairs keep 0.148 m).
+  // A post of the frame 0.1 m beside the passive mechanism's matching surface (0.3 m square,
+  // 10 mm thick behind P's plane z = 0, so its mid-plane at A's z = 0.055 at the start pose
+  // P = A + 0.05 z), a clearance of 0.12 m (the legs' own pairs keep 0.148 m).
   contact::ShapeSpec post;
   post.name = "post";
   post.type = contact::ShapeType::kSphere;
   post.radius_m = 0.01;
-  post.pose.position_m = spec.cfg.plant.A_in_base * model::Vec3(0.26, 0.0, 0.045);
+  post.pose.position_m = spec.cfg.plant.A_in_base * model::Vec3(0.26, 0.0, 0.055);
   spec.cfg.executive.safety.frame_shapes.push_back(post);
   spec.cfg.executive.safety.min_clearance_m = 0.12;
   const ScenarioResult stopped = runScenario(spec, kin, false);
