@@ -143,6 +143,30 @@ TEST(Multibody, HertzImpactOfTwoFreeBodiesMatchesTheory) {
   EXPECT_GT(m.steps() - m.contactSteps(), 0);
 }
 
+TEST(Multibody, TheMidpointLoadIsSecondOrderInTheSubStep) {
+  // The rebound speed of a damped (Hunt–Crossley) impact has no closed form; its error against a
+  // fine run falls by ~4 per halving of the sub-step (second order; a load held from the start
+  // of the sub-step would halve it).
+  auto rebound = [](double h) {
+    MultibodyParams p = sphereOnPlane(3.0, 2.0, Vec3::Zero(), 0.0);
+    p.geometry.law.law = contact::NormalLaw::kHuntCrossley;
+    p.geometry.law.hc_alpha_s_per_m = 1.5;  // e ≈ 0.9 at 0.1 m/s
+    p.contact_step_s = h;
+    MultibodyModel m(p);
+    Pose P;
+    P.position_m = Vec3(0.0, 0.0, kR + 1e-6);
+    start(m, P, Vec3(0.0, 0.0, -0.1));
+    return collide(m, 0.01).v_out_mps;
+  };
+  const double t_c = 4.6e-4;  // the Hertz duration of the first test, near enough
+  const double ref = rebound(t_c / 4000.0);
+  const double e1 = std::abs(rebound(t_c / 50.0) - ref), e2 = std::abs(rebound(t_c / 100.0) - ref),
+               e3 = std::abs(rebound(t_c / 200.0) - ref);
+  EXPECT_LT(ref, 0.0995);  // damped: slower than the impact
+  EXPECT_GT(e1 / e2, 3.0) << e1 << " " << e2 << " " << e3;
+  EXPECT_GT(e2 / e3, 3.0) << e1 << " " << e2 << " " << e3;
+}
+
 TEST(Multibody, FrictionlessOffCentreImpactConservesTheTotalLinearMomentum) {
   // Off the axis, with a lateral and an angular relative velocity: the bodies turn and slide, the
   // normal is tilted; no friction, no thrust: the total linear momentum of the pair is constant.
