@@ -138,6 +138,8 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
     r.failure = e.what();
     r.rig_fault = true;
   }
+  // The run's end between two period boundaries (a capture's end_after_s): its last state too.
+  if (record_series && !ser.t_s.empty() && m.time() > ser.t_s.back() + 1e-12) record(m.time());
   auto& q = r.quantities;
   q["peak_contact_force_N"] = pk.contact;
   q["peak_true_contact_force_N"] = pk.contact;

@@ -249,6 +249,22 @@ TEST(ScenarioMultibody, HertzScenarioFileGivesTheTheorysPeakWithAVerifiedStep) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(ScenarioMultibody, TheRigReproducesTheReferenceOfSeed001Condition2) {
+  // A second method for the whole rig: the in-process HIL run of a shipped scenario (platform,
+  // legs, sensor, compensation, executive) against the rig-less reference of the same file (the
+  // bodies and the contact alone). The rig reproduces the capture and its loads within 2 %.
+  ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed001_condition2.yaml");
+  const ScenarioResult ref = runScenarioMultibody(spec, {}, false);
+  ASSERT_TRUE(ref.failure.empty()) << ref.failure;
+  const model::StewartGeometry g = resolveScenario(spec);
+  const model::StewartKinematics kin(g);
+  const ScenarioResult hil = runScenario(spec, kin, false);
+  ASSERT_TRUE(hil.captured && ref.captured);
+  EXPECT_NEAR(hil.capture_time_s, ref.capture_time_s, 0.003);
+  for (const char* q : {"peak_contact_force_N", "peak_buffer_force_N", "peak_contact_torque_Nm", "peak_true_latch_force_N"})
+    EXPECT_NEAR(hil.quantities.at(q) / ref.quantities.at(q), 1.0, 0.02) << q << ": rig " << hil.quantities.at(q) << ", reference "
+                                                                         << ref.quantities.at(q);
+}
+
 }  // namespace
 }  // namespace dockhil::validation
-
