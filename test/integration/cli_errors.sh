@@ -100,6 +100,8 @@ expect 2 "--step is the multibody backend's contact sub-step; it needs --backend
   scenario run config/scenarios/seed000_frontal.yaml --step 1e-5
 expect 2 "--step: the contact sub-step must be > 0 and at most 1e-3 s" -- \
   scenario run config/scenarios/seed000_frontal.yaml --backend multibody --step 0.01
+# It says what it is, and seed 001's figures pass on it (docs/scenarios.md).
+expect 0 "reference +rig-less \(no HIL\)" -- scenario run config/scenarios/seed001_condition1.yaml --backend multibody --no-series
 # A limit the scenario hits ends the run as the fault it is (exit 4), with the figure lines.
 # Condition 1: the 560 N thrust takes the relative speed to 0.48 m/s by the capture (0.84 s),
 # at the URDF's 0.5 m/s (the file ends the run at the capture: done, exit 0); with the legs
