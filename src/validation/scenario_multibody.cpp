@@ -95,12 +95,13 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
     ser.gap_m.reserve(n);
     ser.latch_force_N.reserve(n);
     record(0.0);
-    next_record = period;
   }
+  next_record = period;
   try {
     while (m.time() < t_end - 1e-12) {
-      // Sub-steps end on the series' period boundaries (and the run's end).
-      const double limit = record_series ? std::min(t_end, next_record) : t_end;
+      // Sub-steps end on the period boundaries (and the run's end), with or without the series:
+      // the same sub-steps, the same figures.
+      const double limit = std::min(t_end, next_record);
       m.step(limit);
       const double t = m.time();
       const Vec3 f = m.load().force_N;
@@ -129,8 +130,8 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
         r.capture_time_s = t;
         t_end = std::min(t_run, t + c.end_after_s);
       }
-      if (record_series && t >= next_record - 1e-12) {
-        record(t);
+      if (t >= next_record - 1e-12) {
+        if (record_series) record(t);
         next_record += period;
       }
     }

@@ -28,7 +28,8 @@ struct MultibodyOptions {
 /// converges (see the file comment). A failed convergence or a solver failure is the result's
 /// failure (rig_fault true: no figure is trusted). backend "multibody"; series (when asked) per
 /// loop period: the load with the largest |F| of the period's sub-steps, the relative state at the
-/// period's end, the gap and the latch force; no leg series (there is no platform).
+/// period's end, the gap and the latch force; no leg series (there is no platform). Sub-steps end on
+/// the loop period's boundaries whether or not the series are recorded (the same figures either way).
 [[nodiscard]] ScenarioResult runScenarioMultibody(const ScenarioSpec& spec, const MultibodyOptions& options = {},
                                                   bool record_series = true);
 
