@@ -107,7 +107,7 @@ void InterferenceCheckWithFrameAndMechanisms(benchmark::State& state) {
 // The shipped seed-001 check (condition 2's file and start pose): the probe's head fixed at
 // A_in_base, the drogue on the top as its stand-ins (the cone shell's hull cone, the socket
 // floor's 50 mm disc; contact/interference_standin.h), the legs, the base plate and the top plate
-// with its opening (24 boxes): 15 + 1 + 3 x 6 + 24 + 2 pairs before the bound.
+// with its opening (against the head, a sphere, its closed form): 15 + 1 + 3 x 6 + 1 + 2 = 37 pairs.
 void InterferenceCheckWithSeed001Drogue(benchmark::State& state) {
   auto spec = dockhil::validation::loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed001_condition2.yaml");
   const dockhil::model::StewartGeometry g = dockhil::validation::resolveScenario(spec);

@@ -85,7 +85,7 @@ bool SafetyMonitor::checkClearance(double t_s, const model::Pose& top_in_base) {
   if (!interference_) return true;
   const InterferenceCheck::Result r = interference_->check(top_in_base);
   last_clearance_m_ = r.clearance_m;
-  if (r.clearance_m < min_clearance_.clearance_m) min_clearance_ = {r.clearance_m, r.part_a, r.part_b, t_s};
+  if (r.clearance_m < min_clearance_.clearance_m) min_clearance_ = {r.clearance_m, r.part_a, r.part_b};
   // Parts in contact or overlapping (distance 0) are a fault whatever the configured margin.
   if (r.clearance_m < cfg_.min_clearance_m || r.clearance_m <= 0.0) {
     raise(FaultCause::kInterference, t_s, r.part_a, r.clearance_m, cfg_.min_clearance_m,
@@ -113,6 +113,7 @@ void SafetyMonitor::clear() {
   resetTargets();
   resetObserver();
   warned_force_ = warned_torque_ = false;
+  min_clearance_ = ClearanceMinimum{};  // a new session's record
 }
 
 void SafetyMonitor::raise(FaultCause cause, double t_s, int index, double value, double limit, const char* fmt, ...) {

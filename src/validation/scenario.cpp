@@ -325,6 +325,12 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
                                   " section itself; change it in the scenario file");
       }
     }
+    // A scenario's interference block replaces the rig's: an override of it would not act.
+    if (root.has("interference") && o.rfind("executive.safety.interference", 0) == 0) {
+      throw config::ConfigError(path + ": set " + o +
+                                ": the scenario file gives the interference check itself (its interference: block); "
+                                "change it in the scenario file");
+    }
   }
   spec.cfg = config::loadRigConfig(rig_path, sets);
   config::RigConfig& cfg = spec.cfg;

@@ -309,7 +309,6 @@ TEST(Interference, ATopPlateWithAnOpeningIsItsAnnulusWithinTheStatedBounds) {
   constexpr double kR = 0.65, kT = 0.04, kRo = 0.1, kRho = 0.02, kHalf = 0.01;  // the capsule: +-kHalf along z
   const double h = M_PI / InterferenceCheck::kTopPlateRingSegments;
   const double into_opening = kRo * (1.0 - std::cos(h)), beyond_rim = kR * (1.0 / std::cos(h) - 1.0);
-  const Pose top = yawed(0.0);
   struct Case {
     double r, angle, z, below;  // the point in the top frame (cylindrical), the ring's allowed shortfall
   };
@@ -324,16 +323,23 @@ TEST(Interference, ATopPlateWithAnOpeningIsItsAnnulusWithinTheStatedBounds) {
       {kR + 0.05, 0.0, -0.02, beyond_rim},  // beyond the rim
       {kR + 0.05, h, -0.02, beyond_rim},
   };
+  // A level top at home, and one shifted and tilted (the part placed in the top's frame, its axis
+  // along the top's z): the distance is the same in the top's frame.
+  Pose tilted = yawed(0.4, 1.15);
+  tilted.position_m += Vec3(0.03, -0.02, 0.0);
+  tilted.orientation = tilted.orientation * Quat(Eigen::AngleAxisd(0.25, Vec3(1.0, 2.0, 0.0).normalized()));
+  for (const Pose& top : {yawed(0.0), tilted})
   for (const Case& c : cases) {
     for (const bool ball : {true, false}) {
       SCOPED_TRACE(std::string(ball ? "ball" : "capsule") + " at r " + std::to_string(c.r) + " angle " +
-                   std::to_string(c.angle) + " z " + std::to_string(c.z));
+                   std::to_string(c.angle) + " z " + std::to_string(c.z) + " top z " + std::to_string(top.position_m.z()));
       contact::ShapeSpec part;
       part.name = "part";
       part.type = ball ? contact::ShapeType::kSphere : contact::ShapeType::kCapsule;
       part.radius_m = kRho;
       part.length_m = 2.0 * kHalf;
       part.pose.position_m = top * Vec3(c.r * std::cos(c.angle), c.r * std::sin(c.angle), c.z);
+      part.pose.orientation = top.orientation;
       InterferenceConfig cfg;
       cfg.enabled = true;
       cfg.leg_radius_m = 0.001;  // thin legs: far from the part
@@ -366,6 +372,7 @@ TEST(Interference, ATopPlateWithAnOpeningIsItsAnnulusWithinTheStatedBounds) {
   }
   // The ring's bound is reached: a capsule on the axis in the opening at mid-depth is r_o cos(pi/N)
   // from the ring's innermost faces (on the boxes' axes).
+  const Pose top = yawed(0.0);
   contact::ShapeSpec capsule;
   capsule.type = contact::ShapeType::kCapsule;
   capsule.radius_m = kRho;
@@ -607,8 +614,11 @@ TEST(Interference, AConeShellOnTheTopIsAsFarFromAFramePartAsItsHullByHand) {
 TEST(Interference, TheSeed001DrogueIsCheckedWithItsStandInAllocationFree) {
   auto spec = validation::loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed001_condition2.yaml");
   const model::StewartGeometry g = validation::resolveScenario(spec);
-  config::SafetyConfig s = safetyWithInterference(0.02);
-  s.interference_mechanisms = true;
+  // The shipped file's own check: the top plate with its opening, the head against the annulus's
+  // closed form.
+  const config::SafetyConfig s = spec.cfg.executive.safety;
+  ASSERT_TRUE(s.interference_mechanisms);
+  ASSERT_GT(s.top_plate_opening_radius_m, 0.0);
   const auto& p = spec.cfg.plant;
   SafetyMonitor m(s, g, 1e-3, MountedMechanisms{&p.geometric.active, p.A_in_base, &p.geometric.passive, p.P_in_top});
   const model::StewartKinematics kin(g);

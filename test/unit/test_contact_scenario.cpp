@@ -215,6 +215,17 @@ TEST(Scenario, BadKeysAreRefusedWithFileLineAndKey) {
   EXPECT_NE(msg.find("interference.top_plate.opening_radius_m"), std::string::npos) << msg;
   EXPECT_NE(msg.find("opening_radius_m < radius_m"), std::string::npos) << msg;
 
+  // With the scenario's own interference block an override of the rig's would not act: refused.
+  const std::string with_check = write(
+      "ok_check.yaml", seed002Scenario("", "interference: {min_clearance_m: 0.02, leg_radius_m: 0.03,\n"
+                                           "  top_plate: {radius_m: 0.65, thickness_m: 0.04}, base_plate: {radius_m: 1.05, thickness_m: 0.05}}\n"));
+  try {
+    (void)loadScenario(with_check, {"executive.safety.interference.min_clearance_m=0.05"});
+    ADD_FAILURE() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("the scenario file gives the interference check itself"), std::string::npos) << e.what();
+  }
+
   // An override of a section the scenario replaces would not act: refused.
   try {
     (void)loadScenario(write("ok.yaml", seed002Scenario()), {"spacecraft.passive.mass_kg=200"});
@@ -222,6 +233,36 @@ TEST(Scenario, BadKeysAreRefusedWithFileLineAndKey) {
   } catch (const config::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("the scenario file gives the rig's spacecraft section"), std::string::npos) << e.what();
   }
+}
+
+// A scenario's interference block replaces the whole of the rig's: a rig with a frame shape and a
+// top plate opening, a scenario block with neither (nor mechanisms) leaves none of them.
+TEST(Scenario, TheScenariosInterferenceBlockReplacesTheRigsWhole) {
+  const std::string rig = write("rig_with_check.yaml",
+                                "include: " + kRig + "\nexecutive:\n  safety:\n    interference:\n"
+                                "      min_clearance_m: 0.03\n      leg_radius_m: 0.04\n"
+                                "      top_plate: {radius_m: 0.6, thickness_m: 0.03, opening_radius_m: 0.1}\n"
+                                "      base_plate: {radius_m: 1.0, thickness_m: 0.04}\n"
+                                "      frame: {shapes: [{name: post, type: sphere, radius_m: 0.05, pose: {position_m: [2, 0, 0]}}]}\n");
+  std::string text = seed002Scenario();
+  text.replace(text.find("rig: " + kRig), 5 + kRig.size(), "rig: " + rig);
+  const ScenarioSpec rig_only = loadScenario(write("check_rig_only.yaml", text));
+  const auto& a = rig_only.cfg.executive.safety;
+  ASSERT_TRUE(a.interference);  // the rig's check, as given
+  EXPECT_EQ(a.frame_shapes.size(), 1u);
+  EXPECT_EQ(a.top_plate_opening_radius_m, 0.1);
+  EXPECT_EQ(a.min_clearance_m, 0.03);
+  const ScenarioSpec own = loadScenario(write(
+      "check_own.yaml", text + "interference: {min_clearance_m: 0.02, leg_radius_m: 0.03,\n"
+                               "  top_plate: {radius_m: 0.65, thickness_m: 0.04}, base_plate: {radius_m: 1.05, thickness_m: 0.05}}\n"));
+  const auto& b = own.cfg.executive.safety;
+  EXPECT_TRUE(b.interference);
+  EXPECT_TRUE(b.frame_shapes.empty());
+  EXPECT_FALSE(b.interference_mechanisms);
+  EXPECT_EQ(b.top_plate_opening_radius_m, 0.0);
+  EXPECT_EQ(b.min_clearance_m, 0.02);
+  EXPECT_EQ(b.leg_radius_m, 0.03);
+  EXPECT_EQ(b.top_plate_radius_m, 0.65);
 }
 
 TEST(Scenario, FiguresAreJudgedAsPublished) {

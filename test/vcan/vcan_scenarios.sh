@@ -35,10 +35,14 @@ for id in $ids; do
   want=0; case $id in seed000_*) want=4 ;; esac
   if [ "$rc_can" -eq "$want" ] && [ "$rc_local" -eq "$want" ]; then ok "$id: exit $want both ways"; else
     bad "$id: exit $rc_can over CAN, $rc_local in process (want $want)"; cat "$tmp/$id.rig.out" "$tmp/$id.local.out"; fi
-  if /usr/bin/python3 - "$tmp/$id.can.json" "$tmp/$id.local.json" <<'PY'; then ok "$id: CAN run equals the in-process run"; else bad "$id: CAN run differs"; fi
+  if /usr/bin/python3 - "$tmp/$id.can.json" "$tmp/$id.local.json" "$f" <<'PY'; then ok "$id: CAN run equals the in-process run"; else bad "$id: CAN run differs"; fi
 import json, re, sys
 can, loc = (json.load(open(p))[0] for p in sys.argv[1:3])
 bad = 0
+# The scenario's own interference check: its smallest clearance and parts alike both ways.
+has_check = re.search(r"^interference:", open(sys.argv[3]).read(), re.M) is not None
+if has_check and can.get("min_clearance_parts") != loc.get("min_clearance_parts"):
+    print("clearance parts", can.get("min_clearance_parts"), loc.get("min_clearance_parts")); bad = 1
 if can["backend"] != "can" or loc["backend"] != "inprocess":
     print("backends", can["backend"], loc["backend"]); bad = 1
 if can["captured"] != loc["captured"]:
@@ -47,11 +51,11 @@ if loc["captured"] and (can.get("capture_time_s") is None or abs(can["capture_ti
     print("capture time", can.get("capture_time_s"), loc.get("capture_time_s")); bad = 1
 for k in ("peak_contact_force_N", "peak_lateral_force_N", "peak_axial_force_N", "peak_buffer_force_N",
           "peak_contact_torque_Nm", "peak_torque_about_port_Nm", "peak_buffer_torque_Nm", "min_clearance_m"):
-    if k == "min_clearance_m" and k not in loc["quantities"]:
+    if k == "min_clearance_m" and not has_check:
         continue
-    a, b = can["quantities"].get(k), loc["quantities"][k]
-    if a is None:
-        print(f"{k}: missing over CAN"); bad = 1; continue
+    a, b = can["quantities"].get(k), loc["quantities"].get(k)
+    if a is None or b is None:
+        print(f"{k}: missing (can {a!r}, in process {b!r})"); bad = 1; continue
     if abs(a - b) > 1e-9 * max(abs(b), 1.0):
         print(f"{k}: can {a!r} vs in process {b!r}"); bad = 1
 # The same end: no fault and done after the same stop (seed 001), or the same fault: its cause

@@ -80,7 +80,7 @@ class InterferenceCheck {
   [[nodiscard]] static const char* partName(int part);
   /// Name of any part, the configured ones included ("?" when out of range). Real-time safe.
   [[nodiscard]] const char* name(int part) const;
-  /// Number of distance queries per check().
+  /// Number of checked pairs (distance queries, closed forms included; the bound may skip some).
   [[nodiscard]] int pairs() const;
   [[nodiscard]] const InterferenceConfig& config() const { return cfg_; }
 

@@ -107,12 +107,11 @@ class SafetyMonitor {
   bool checkClearance(double t_s, const model::Pose& top_in_base);
   /// The last clearance checkClearance() computed, m (infinity when the check is off).
   [[nodiscard]] double lastClearance() const { return last_clearance_m_; }
-  /// The smallest clearance checkClearance() has computed since construction, its two parts and
-  /// the time given with it (clearance infinity and parts -1 while none was computed).
+  /// The smallest clearance checkClearance() has computed since construction or the last
+  /// clear(), and its two parts (clearance infinity and parts -1 while none was computed).
   struct ClearanceMinimum {
     double clearance_m = std::numeric_limits<double>::infinity();
     int part_a = -1, part_b = -1;
-    double t_s = 0.0;
   };
   [[nodiscard]] const ClearanceMinimum& minClearance() const { return min_clearance_; }
   /// Name of an interference part (InterferenceCheck::name; "?" when the check is off).
