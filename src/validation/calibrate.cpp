@@ -286,7 +286,7 @@ std::string jointCalibrationYaml(const JointCalibrationResult& r, const config::
                 r.best.platform_frequency_hz, r.best.platform_damping_ratio, cfg.compensation.platform.delay_s);
   text += buf;
   if (r.tuned_transition) {
-    std::snprintf(buf, sizeof buf, "  lost_motion:\n    transition_s: %.7g\n", r.best.lost_motion_transition);
+    std::snprintf(buf, sizeof buf, "  lost_motion:\n    transition_s: %.17g\n", r.best.lost_motion_transition);
     text += buf;
   }
   return text;

@@ -174,5 +174,20 @@ TEST(Calibrate, AJointFitTunesTheLostMotionTransitionWithinTheLoadersBounds) {
   }
 }
 
+// The tuned transition is written so that it reads back as the same double: two loop periods at
+// 1.5 kHz (2/1500 s, the loader's lower bound there) printed with 7 significant digits would read
+// back as 0.001333333, below the bound, and the file would be refused.
+TEST(Calibrate, AWrittenTransitionReadsBackExactly) {
+  const config::RigConfig c0 = config::loadRigConfig(std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml");
+  JointCalibrationResult r;
+  r.tuned_transition = true;
+  r.best.lost_motion_transition = 2.0 / 1500.0;
+  const std::string yaml = jointCalibrationYaml(r, c0, {}, "base.yaml");
+  const std::string key = "    transition_s: ";
+  const auto at = yaml.find(key);
+  ASSERT_NE(at, std::string::npos) << yaml;
+  EXPECT_EQ(std::stod(yaml.substr(at + key.size())), 2.0 / 1500.0) << yaml.substr(at);
+}
+
 }  // namespace
 }  // namespace dockhil::validation
