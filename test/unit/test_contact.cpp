@@ -15,6 +15,7 @@
 
 #include "dockhil/contact/geometric_contact.h"
 #include "support/alloc_counter.h"
+#include "support/hertz.h"
 
 namespace dockhil::contact {
 namespace {
@@ -54,18 +55,6 @@ std::string tempFile(const std::string& name, const std::string& text) {
   const auto p = std::filesystem::temp_directory_path() / ("dockhil_test_contact_" + std::to_string(::getpid()) + "_" + name);
   std::ofstream(p) << text;
   return p.string();
-}
-
-// ∫0^1 (1 - x^{5/2})^{-1/2} dx, by x = 1 - u² (no end-point singularity) and Simpson's rule.
-double hertzDurationIntegral() {
-  auto f = [](double u) {
-    if (u == 0.0) return 2.0 / std::sqrt(2.5);
-    return 2.0 * u / std::sqrt(1.0 - std::pow(1.0 - u * u, 2.5));
-  };
-  const int n = 20000;
-  double s = f(0.0) + f(1.0);
-  for (int i = 1; i < n; ++i) s += (i % 2 ? 4.0 : 2.0) * f(static_cast<double>(i) / n);
-  return s / (3.0 * n);
 }
 
 struct ImpactResult {
@@ -124,7 +113,7 @@ void checkHertzImpact(GeometricContact& gc, double R) {
   ASSERT_NEAR(gc.pairStiffness(0, 0), K, 1e-9 * K);
   const double d_max = std::pow(5.0 * m * v * v / (4.0 * K), 0.4);
   const double f_max = K * std::pow(d_max, 1.5);
-  const double t_c = 2.0 * hertzDurationIntegral() * d_max / v;
+  const double t_c = 2.0 * testsupport::hertzDurationIntegral() * d_max / v;
   const ImpactResult r = dropOnto(gc, m, v, R + 1e-6, t_c / 20000.0);
   EXPECT_NEAR(r.peak_force_N / f_max, 1.0, 0.01) << "peak " << r.peak_force_N << " N, theory " << f_max << " N";
   EXPECT_NEAR(r.duration_s / t_c, 1.0, 0.01) << "duration " << r.duration_s << " s, theory " << t_c << " s";

@@ -15,24 +15,13 @@
 
 #include "dockhil/model/multibody.h"
 #include "dockhil/validation/scenario_multibody.h"
+#include "support/hertz.h"
 
 namespace dockhil::model {
 namespace {
 
 using contact::ShapeSpec;
 using contact::ShapeType;
-
-// ∫0^1 (1 - x^{5/2})^{-1/2} dx, by x = 1 - u² (no end-point singularity) and Simpson's rule.
-double hertzDurationIntegral() {
-  auto f = [](double u) {
-    if (u == 0.0) return 2.0 / std::sqrt(2.5);
-    return 2.0 * u / std::sqrt(1.0 - std::pow(1.0 - u * u, 2.5));
-  };
-  const int n = 20000;
-  double s = f(0.0) + f(1.0);
-  for (int i = 1; i < n; ++i) s += (i % 2 ? 4.0 : 2.0) * f(static_cast<double>(i) / n);
-  return s / (3.0 * n);
-}
 
 constexpr double kE = 210e9, kNu = 0.3, kR = 0.01;
 
@@ -122,7 +111,7 @@ TEST(Multibody, HertzImpactOfTwoFreeBodiesMatchesTheory) {
   const double K = 4.0 / 3.0 * e_star * std::sqrt(kR);
   const double d_max = std::pow(5.0 * mu * v * v / (4.0 * K), 0.4);
   const double f_max = K * std::pow(d_max, 1.5);
-  const double t_c = 2.0 * hertzDurationIntegral() * d_max / v;
+  const double t_c = 2.0 * testsupport::hertzDurationIntegral() * d_max / v;
   EXPECT_NEAR(t_c / (d_max / v), 2.94, 0.005);
   // The ball's centre on both bodies' axis: a central impact, no rotation.
   MultibodyParams p = sphereOnPlane(m1, m2, Vec3::Zero(), 0.0);
