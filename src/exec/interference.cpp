@@ -205,6 +205,12 @@ InterferenceCheck::InterferenceCheck(const InterferenceConfig& cfg, const model:
     throw InterferenceError("interference: top_plate opening_radius_m must be in [0, radius_m), got " + std::to_string(opening));
   }
   im.opening_m = opening;
+  const std::vector<InterferencePart> parts = withStandIns(cfg.parts);
+  // The ring pairs with the fixed parts that are not spheres only: without one it is not built
+  // (the check would move its boxes every call for nothing).
+  const bool ring_pairs = std::any_of(parts.begin(), parts.end(), [](const InterferencePart& p) {
+    return !p.on_top && p.shape.type != ShapeType::kSphere;
+  });
   if (opening > 0.0) {
     // The annulus itself, for the spheres (their distance to it in closed form, exact).
     add(&im.top_plate, ShapeType::kCylinder, true, false, top_local, partName(model::kNumLegs),
@@ -216,7 +222,7 @@ InterferenceCheck::InterferenceCheck(const InterferenceConfig& cfg, const model:
     const double half = 3.14159265358979323846 / kN, R = cfg.top_plate_radius_m, t = cfg.top_plate_thickness_m;
     const double r_in = opening * std::cos(half);
     const fcl::Vector3d size(R - r_in, 2.0 * R * std::sin(half), t);
-    for (int k = 0; k < kN; ++k) {
+    for (int k = 0; ring_pairs && k < kN; ++k) {
       contact::ShapeSpec box;
       box.type = ShapeType::kBox;
       box.box_size_m = size;
@@ -228,7 +234,7 @@ InterferenceCheck::InterferenceCheck(const InterferenceConfig& cfg, const model:
       add(im.owned.back().get(), ShapeType::kBox, true, false, local, partName(model::kNumLegs), enclosingCapsule(box), 1);
     }
   }
-  for (const InterferencePart& p : withStandIns(cfg.parts)) {
+  for (const InterferencePart& p : parts) {
     im.owned.push_back(makeGeometry(p));
     add(im.owned.back().get(), p.shape.type, p.on_top, p.docking, toFcl(p.shape.pose), p.name, enclosingCapsule(p.shape));
   }

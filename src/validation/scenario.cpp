@@ -102,17 +102,7 @@ class ScenarioSink final : public exec::TelemetrySink {
     if (series_) {
       const auto n = static_cast<std::size_t>(std::ceil(runningTime(spec) / spec.cfg.period_s)) + 16;
       auto& ser = r_.series;
-      ser.t_s.reserve(n);
-      ser.wrench.reserve(n);
-      ser.relative_pose.reserve(n);
-      ser.relative_twist.reserve(n);
-      ser.leg_m.reserve(n);
-      ser.leg_target_m.reserve(n);
-      if (truth_ != nullptr) {
-        ser.true_force_N.reserve(n);
-        ser.gap_m.reserve(n);
-        ser.latch_force_N.reserve(n);
-      }
+      ser.reserveRun(n, true, truth_ != nullptr);
       // The stop: its moves last seconds (a separation, the return home); 60 s of ticks.
       const auto n_stop = static_cast<std::size_t>(std::ceil(60.0 / spec.cfg.period_s));
       stop_capacity_ = n_stop;

@@ -87,13 +87,7 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
   };
   if (record_series) {
     const auto n = static_cast<std::size_t>(std::ceil(t_run / period)) + 4;
-    ser.t_s.reserve(n);
-    ser.wrench.reserve(n);
-    ser.true_force_N.reserve(n);
-    ser.relative_pose.reserve(n);
-    ser.relative_twist.reserve(n);
-    ser.gap_m.reserve(n);
-    ser.latch_force_N.reserve(n);
+    ser.reserveRun(n, false, true);
     record(0.0);
   }
   next_record = period;

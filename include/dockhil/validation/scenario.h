@@ -13,6 +13,7 @@
 /// What is reported comes from the executive's records (the measured, tared wrench in A and the
 /// simulated relative state), as on the real rig; the plant's truth only adds series.
 
+#include <cstddef>
 #include <map>
 #include <string>
 #include <vector>
@@ -92,6 +93,23 @@ struct ScenarioSeries {
   /// The stop lasted longer than the stop series' reserved 60 s: its later ticks are not in the
   /// series (the tick never allocates); the JSON says so ("stop": {"truncated": true}).
   bool stop_truncated = false;
+  /// Reserves n ticks in the run's series (not the stop's): t_s, wrench, relative pose and twist,
+  /// with `legs` the leg series, with `truth` the plant-truth series.
+  void reserveRun(std::size_t n, bool legs, bool truth) {
+    t_s.reserve(n);
+    wrench.reserve(n);
+    relative_pose.reserve(n);
+    relative_twist.reserve(n);
+    if (legs) {
+      leg_m.reserve(n);
+      leg_target_m.reserve(n);
+    }
+    if (truth) {
+      true_force_N.reserve(n);
+      gap_m.reserve(n);
+      latch_force_N.reserve(n);
+    }
+  }
 };
 
 struct FigureOutcome {
