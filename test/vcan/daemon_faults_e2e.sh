@@ -18,8 +18,8 @@
 #      one command_rejected event per second; and under the same flood a drive fault is
 #      reported (fault event in the daemon's complete log, no event dropped).
 # Usage: daemon_faults_e2e.sh DOCKHILD DOCKHIL_VRIG DOCKHIL PYTHON LCM_PY_TYPES_DIR
-# FAULTS_E2E_CASES picks cases (default all: kill ref clock throw flood flood_fault; flood needs
-# ref). About 3 minutes in the QEMU guest on a loaded 2-core machine.
+# FAULTS_E2E_CASES picks cases (default all: kill ref clock throw flood flood_fault; clock and
+# flood run ref themselves when it was not picked). About 3 minutes in the QEMU guest on a loaded 2-core machine.
 # Exit 77 (skipped) when there is no vcan0 and we are not inside tools/with-vcan.sh.
 set -u
 DOCKHILD=$1
@@ -36,12 +36,12 @@ vcan_lcm_loopback
 stepped=0
 # Whatever happened, leave the guest's clock where it was.
 vcan_on_exit() { [ "$stepped" -ne 0 ] && date -s "@$(( $(date +%s) - stepped ))" >/dev/null 2>&1; }
-# wait_running FILE PID SECONDS: until the daemon writing FILE is running; fails at once when it
-# latched a fault or ended.
+# wait_running FILE PID SECONDS [PATTERN]: until the daemon writing FILE is running (or its log
+# has PATTERN); fails at once when it latched a fault or ended.
 wait_running() {
   local k
   for k in $(seq 1 $((10 * $3))); do
-    grep -q -- "armed -> running" "$1" 2>/dev/null && return 0
+    grep -q -- "${4:-armed -> running}" "$1" 2>/dev/null && return 0
     grep -q -- "FAULT" "$1" 2>/dev/null && return 1
     kill -0 "$2" 2>/dev/null || return 1
     sleep 0.1
@@ -62,9 +62,11 @@ wait_exit() {
 
 vcan_make_key "$tmp/key"
 NO_TELEMETRY=(--set 'executive.telemetry.url=""')
-# The whole sessions (ref, clock, flood) run 0.9 s instead of the scenario's 2 s: the contact is over
-# 0.62 s into the run, and the guest takes ~10 ms of wall time per tick.
-SHORT=(--set executive.run_s=0.9)
+# The sessions compared with a reference (ref, clock, flood) run 3 s of rig time: whatever is
+# sent to the daemon while it runs must arrive while it runs. With 0.9 s, a send costing ~0.4 s of
+# a loaded guest's time raced the run's end: one CI run saw the clock case's third command arrive
+# after the daemon had exited, another saw the flood begin after it (32 sent, none received).
+RUN=(--set executive.run_s=3.0)
 
 # ---- 1. SIGKILL while running -------------------------------------------------------------
 case_kill() {
@@ -164,22 +166,19 @@ session_end() {
 send() { "$DOCKHIL" command "$@" --key "$tmp/key" --rig-id virtual-rig --counter-file "$tmp/sender.counter" --url "$URL"; }
 # The reference: the same session, nothing happening to it.
 case_ref() {
-session_start ref "${SHORT[@]}" --set 'executive.telemetry.url=""'
+session_start ref "${RUN[@]}" --set 'executive.telemetry.url=""'
 session_end
 [ "$src" -eq 0 ] && ok "reference session: exit 0" || { bad "reference session: exit $src"; cat "$tmp/ref.out"; }
 }
+# need_ref: the reference, once (clock and flood compare against it; FAULTS_E2E_CASES may omit ref).
+need_ref() { [ -s "$tmp/ref.json" ] || case_ref; }
 
 # ---- 2. wall-clock steps ---------------------------------------------------------------------
-# The three commands, each after a clock step, must reach the daemon while it runs: a send costs
-# ~0.4 s of the guest's time, so 0.9 s of running (SHORT) raced the run's end (one CI run saw the
-# third arrive after the daemon had exited). The case runs 3 s, against its own reference.
-CLOCK_RUN=(--set executive.run_s=3.0)
+# The three commands, each after a clock step, must reach the daemon while it runs (RUN).
 case_clock() {
 if [ -n "${DOCKHIL_IN_VCAN_GUEST:-}" ]; then
-  session_start clockref "${CLOCK_RUN[@]}" --set 'executive.telemetry.url=""'
-  session_end
-  [ "$src" -eq 0 ] || { bad "clock: its reference session: exit $src"; cat "$tmp/clockref.out"; }
-  session_start clock "${CLOCK_RUN[@]}"
+  need_ref
+  session_start clock "${RUN[@]}"
   if wait_running "$tmp/clock.out" "$sdpid" 120; then
     # arm, tare and reset are accepted by the verifier and ignored while running: the run is
     # that of the reference. Each step moves the clock of the daemon and of the sender.
@@ -193,7 +192,7 @@ if [ -n "${DOCKHIL_IN_VCAN_GUEST:-}" ]; then
     bad "clock: dockhild never reached running"
   fi
   session_end
-  if [ "$src" -eq 0 ] && "$PY" - "$tmp/clockref.json" "$tmp/clock.json" <<'EOF'
+  if [ "$src" -eq 0 ] && "$PY" - "$tmp/ref.json" "$tmp/clock.json" <<'EOF'
 import json, sys
 ref, s = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 sys.path.insert(0, "test/vcan")
@@ -240,15 +239,17 @@ fi
 }
 
 # ---- 4. a command flood ----------------------------------------------------------------------
-# flood NAME [--valid]: started with the session, the flood begins once the daemon is running
-# and goes on until the daemon has gone.
+# flood NAME PATTERN [--valid]: started with the session, the flood begins once the daemon's log
+# has PATTERN and goes on until the daemon has gone. With --valid it must begin while running (its
+# valid tare is ignored then, and would re-tare before); a flood of refused commands alone may
+# begin as soon as the daemon is up (every tick counts what its listener refused, in any state).
 flood() {
   "$PY" test/vcan/command_flood.py --types "$TYPES" --key "$tmp/key" --rig-id virtual-rig --url "$URL" \
-    --count "${FLOOD_COUNT:-20000}" --while-pid "$sdpid" --go-file "$tmp/$1.go" --out "$tmp/$1.flood.json" "${@:2}" \
+    --count "${FLOOD_COUNT:-20000}" --while-pid "$sdpid" --go-file "$tmp/$1.go" --out "$tmp/$1.flood.json" "${@:3}" \
     >"$tmp/$1.flood.out" 2>&1 &
   fpid=$!
   pids+=($fpid)
-  wait_running "$tmp/$1.out" "$sdpid" 120 || bad "$1: dockhild never reached running"
+  wait_running "$tmp/$1.out" "$sdpid" 120 "$2" || bad "$1: dockhild never logged '$2'"
   touch "$tmp/$1.go"
 }
 # check_flood NAME: the flood script's own status.
@@ -256,8 +257,9 @@ check_flood() {
   wait_exit "$fpid" 60 || bad "$1: the flood script failed: $(cat "$tmp/$1.flood.out")"
 }
 case_flood() {
-session_start flood "${SHORT[@]}" --log "$tmp/flood.lcmlog"
-flood flood --valid
+need_ref
+session_start flood "${RUN[@]}" --log "$tmp/flood.lcmlog"
+flood flood "armed -> running" --valid
 session_end
 check_flood flood
 if [ "$src" -eq 0 ] && "$PY" - "$tmp/ref.json" "$tmp/flood.json" "$tmp/flood.flood.json" "$tmp/flood.lcmlog" "$TYPES" <<'EOF'
@@ -294,12 +296,12 @@ fi
 }
 
 # The same flood while a drive faults (EMCY at 1.5 s of rig time, 0.7 s into the run): the fault
-# is not crowded out.
+# is not crowded out. The flood begins at homing, so that it is under way when the drive faults.
 case_flood_fault() {
 session_start flood_fault --fault drive-emcy@1.5:3 -- --log "$tmp/flood_fault.lcmlog" --exit-on-fault
-flood flood_fault
+flood flood_fault "connect -> home"
 session_end
-check_flood flood_fault
+check_flood flood_fault "connect -> home"
 if [ "$src" -eq 4 ] && "$PY" - "$tmp/flood_fault.json" "$tmp/flood_fault.flood.json" "$tmp/flood_fault.lcmlog" "$TYPES" <<'EOF'
 import json, struct, sys
 s, fl = (json.load(open(p)) for p in sys.argv[1:3])
@@ -328,7 +330,7 @@ fi
 
 }
 
-# FAULTS_E2E_CASES: which cases to run (default all; the flood needs ref).
+# FAULTS_E2E_CASES: which cases to run (default all).
 for c in ${FAULTS_E2E_CASES:-kill ref clock throw flood flood_fault}; do "case_$c"; done
 
 echo "daemon_faults_e2e: $passed passed, $failed failed"
