@@ -7,11 +7,12 @@
 // reference session again and again, figures from the ticks' own records.
 //   bench_loop [--period-us N] [--ticks N] [--priority P] [--cpu C] [--cpu-dma-latency US]
 //              [--publisher LCM_URL [--helper-cpu C]] [--wake-ahead-us US] [--config FILE]
-//              [--set KEY=VALUE]...
+//              [--set KEY=VALUE]... [--dump FILE]
 // (--cpu-dma-latency: executive.realtime.cpu_dma_latency_us, -1 = none; --publisher: the
 // daemon's publisher thread publishing the ticks' telemetry, e.g. udpm://239.255.76.67:7699?ttl=0,
 // pinned like executive.realtime.helper_cpu; --wake-ahead-us: executive.realtime.wake_ahead_us; --set: config overrides as dockhil --set, after
-// loop.rate_hz = 1e6 / period.) Prints wake-up
+// loop.rate_hz = 1e6 / period; --dump: each tick's executive time, compute and wake-up latency and
+// whether it ran in running, one line per tick, written after the loop.) Prints wake-up
 // latency and compute time p50/p99/max in µs, the overruns, and the loop thread's page faults
 // and context switches inside the cycles.
 #include <sys/resource.h>
@@ -56,12 +57,22 @@ class TickFigures final : public exec::TelemetrySink {
     if (publisher != nullptr) publisher->submit(r);
     latency.record(r.loop.wakeup_latency_us);
     compute.record(r.loop.compute_us);
-    if (telemetry::textView(r.state.name) == "running") running_compute.record(r.loop.compute_us);
+    const bool running = telemetry::textView(r.state.name) == "running";
+    if (running) running_compute.record(r.loop.compute_us);
+    if (ticks.size() < ticks.capacity())
+      ticks.push_back({r.t_s, r.loop.compute_us, r.loop.wakeup_latency_us, r.loop.overruns, running});
   }
   void onEvent(const telemetry::TelemetryEvent& e) noexcept override {
     if (publisher != nullptr) publisher->submitEvent(e);
   }
   exec::DurationHistogram latency, compute, running_compute;
+  /// --dump: every tick's figures, into storage reserved before the loop (never grows in a tick).
+  struct Tick {
+    double t_s, compute_us, latency_us;
+    std::int64_t overruns;  ///< the runner's count so far (restarts at 0 with each session)
+    bool running;
+  };
+  std::vector<Tick> ticks;
 };
 
 }  // namespace
@@ -69,7 +80,7 @@ class TickFigures final : public exec::TelemetrySink {
 int main(int argc, char** argv) {
   long period_us = 1000, ticks = 10000;
   int priority = 80, cpu = -1, dma_latency_us = -1, helper_cpu = -1, wake_ahead_us = 0;
-  std::string publisher_url;
+  std::string publisher_url, dump;
   std::vector<std::string> sets{"executive.telemetry.url=\"\""};
   std::string config = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -84,6 +95,7 @@ int main(int argc, char** argv) {
     else if (a == "--publisher") publisher_url = argv[i + 1];
     else if (a == "--set") sets.emplace_back(argv[i + 1]);
     else if (a == "--config") config = argv[i + 1];
+    else if (a == "--dump") dump = argv[i + 1];
     else {
       std::fprintf(stderr, "bench_loop: unknown option %s\n", a.c_str());
       return 2;
@@ -137,6 +149,7 @@ int main(int argc, char** argv) {
   PumpWaiter waiter(vr);
   TickFigures sink;
   sink.publisher = publisher.get();
+  sink.ticks.reserve(static_cast<std::size_t>(ticks));
   exec::SystemClock clock(static_cast<std::int64_t>(wake_ahead_us) * 1000);
   exec::RunnerOptions ro;
   ro.force_deadlines = true;  // sleep to absolute deadlines as on the rig; the virtual rig answers in endCycle()
@@ -209,5 +222,35 @@ int main(int argc, char** argv) {
               cyc_minflt, cyc_majflt, sessions, u_end.ru_minflt - u_start.ru_minflt,
               u_end.ru_majflt - u_start.ru_majflt);
   std::printf("context switches in cycles: voluntary %ld involuntary %ld\n", cyc_nvcsw, cyc_nivcsw);
+  // Each overrun's cause. Tick k overran when tick k-1's cycle (its wake-up latency, its compute,
+  // then the rest: publishing, the virtual rig's side, getrusage) ended after tick k's deadline:
+  // rest = period + latency_k - latency_(k-1) - compute_(k-1). The rest is ~50 µs of the loop's
+  // own work; when it or the wake-up latency took more than half a period, the thread was off the
+  // CPU (the loop thread is never preempted here: 0 involuntary switches), i.e. the host stalled
+  // the vCPU, as cyclictest's misses are. Otherwise the loop's own work overran.
+  {
+    const double period = static_cast<double>(period_us);
+    long host = 0, own = 0;
+    for (std::size_t k = 1; k < sink.ticks.size(); ++k) {
+      const auto& a = sink.ticks[k - 1];
+      const auto& b = sink.ticks[k];
+      if (b.overruns <= a.overruns) continue;  // no new overrun (or a new session's first tick)
+      const double rest = period + b.latency_us - a.latency_us - a.compute_us;
+      if (a.latency_us > 0.5 * period || rest > 0.5 * period) ++host;
+      else ++own;
+    }
+    std::printf("overruns by cause: host stall %ld (latency or the rest of the cycle over half a period), "
+                "own work %ld\n", host, own);
+  }
+  if (!dump.empty()) {
+    std::FILE* out = std::fopen(dump.c_str(), "w");
+    if (out == nullptr) {
+      std::fprintf(stderr, "bench_loop: cannot write --dump %s\n", dump.c_str());
+      return 1;
+    }
+    std::fprintf(out, "t_s compute_us latency_us running\n");
+    for (const auto& k : sink.ticks) std::fprintf(out, "%.6f %.2f %.2f %d\n", k.t_s, k.compute_us, k.latency_us, k.running ? 1 : 0);
+    std::fclose(out);
+  }
   return 0;
 }

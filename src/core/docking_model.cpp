@@ -57,7 +57,7 @@ void DockingModel::command(const model::Pose& P_in_A_command) {
   out_.P_in_A_command = P_in_A_command;
   out_.top_in_base_command = params_.A_in_base * P_in_A_command * P_in_top_inv_;
   // One pass for the workspace check and the leg targets (the leg vectors computed once).
-  out_.limit = kin_.checkPose(out_.top_in_base_command, params_.max_condition, out_.leg_targets_m);
+  out_.limit = kin_.checkPose(out_.top_in_base_command, params_.max_condition, out_.leg_targets_m, condition_);
 }
 
 const char* toString(TickStatus status) noexcept {

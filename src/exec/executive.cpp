@@ -388,7 +388,8 @@ void Executive::handleCommands() {
 }
 
 bool Executive::acceptTopCommand(const model::Pose& top_in_base, const char* who, const char* what) {
-  const model::LimitViolation lim = kin_.checkPose(top_in_base, cfg_.platform.max_condition);
+  model::LegVector legs;
+  const model::LimitViolation lim = kin_.checkPose(top_in_base, cfg_.platform.max_condition, legs, condition_);
   if (!lim.ok()) {
     safety_.raise(FaultCause::kWorkspace, t_, lim.leg, lim.value, lim.limit,
                   "workspace: %s %s refused: %s on leg %d (%.5f, limit %.5f)", who, what, model::toString(lim.kind),

@@ -58,30 +58,47 @@ void applyStep(Vec6 delta, Vec3& p, Quat& q) {
   q = (quatFromRotationVector(delta.tail<3>()) * q).normalized();
 }
 
-/// ||J^-1||_F by Gauss-Jordan elimination with partial pivoting on the fixed 6x6 (Eigen's LU
-/// inverse goes through its dynamic-size kernels here); +inf when a pivot vanishes.
+/// ||J^-1||_F by Gauss-Jordan elimination with partial pivoting on [J | I], held row-major so
+/// that every row operation runs over contiguous doubles (Eigen's LU inverse goes through its
+/// dynamic-size kernels here, and row operations on a column-major Mat6 are strided); +inf when
+/// a pivot vanishes. The left half's columns before c are already eliminated at step c and are
+/// not touched again.
 double inverseFrobeniusNorm(const Mat6& J) {
-  Mat6 a = J;
-  Mat6 inv = Mat6::Identity();
-  for (int c = 0; c < kNumLegs; ++c) {
-    int pivot = c;
-    for (int r = c + 1; r < kNumLegs; ++r) {
-      if (std::abs(a(r, c)) > std::abs(a(pivot, c))) pivot = r;
-    }
-    if (!(std::abs(a(pivot, c)) > 0.0)) return std::numeric_limits<double>::infinity();
-    a.row(c).swap(a.row(pivot));
-    inv.row(c).swap(inv.row(pivot));
-    const double d = 1.0 / a(c, c);
-    a.row(c) *= d;
-    inv.row(c) *= d;
-    for (int r = 0; r < kNumLegs; ++r) {
-      if (r == c) continue;
-      const double f = a(r, c);
-      a.row(r) -= f * a.row(c);
-      inv.row(r) -= f * inv.row(c);
+  constexpr int n = kNumLegs, w = 2 * kNumLegs;
+  alignas(16) double m[n][w];
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      m[r][c] = J(r, c);
+      m[r][n + c] = r == c ? 1.0 : 0.0;
     }
   }
-  return inv.norm();
+  for (int c = 0; c < n; ++c) {
+    int pivot = c;
+    double best = std::abs(m[c][c]);
+    for (int r = c + 1; r < n; ++r) {
+      const double v = std::abs(m[r][c]);
+      if (v > best) {
+        best = v;
+        pivot = r;
+      }
+    }
+    if (!(best > 0.0)) return std::numeric_limits<double>::infinity();
+    if (pivot != c) {
+      for (int k = 0; k < w; ++k) std::swap(m[c][k], m[pivot][k]);
+    }
+    const double d = 1.0 / m[c][c];
+    for (int k = c; k < w; ++k) m[c][k] *= d;
+    for (int r = 0; r < n; ++r) {
+      if (r == c) continue;
+      const double f = m[r][c];
+      for (int k = c; k < w; ++k) m[r][k] -= f * m[c][k];
+    }
+  }
+  double sum = 0.0;
+  for (int r = 0; r < n; ++r) {
+    for (int k = n; k < w; ++k) sum += m[r][k] * m[r][k];
+  }
+  return std::sqrt(sum);
 }
 
 }  // namespace
@@ -211,6 +228,16 @@ LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_
 
 LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_condition,
                                             LegVector& lengths_m) const {
+  return checkPose(top_in_base, max_condition, lengths_m, nullptr);
+}
+
+LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_condition, LegVector& lengths_m,
+                                            ConditionCache& cache) const {
+  return checkPose(top_in_base, max_condition, lengths_m, &cache);
+}
+
+LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_condition, LegVector& lengths_m,
+                                            ConditionCache* cache) const {
   if (!allFinite(top_in_base) || top_in_base.orientation.norm() == 0.0) {
     lengths_m.setConstant(std::numeric_limits<double>::quiet_NaN());
     return {LimitKind::kNonFinite, -1, std::numeric_limits<double>::quiet_NaN(), 0.0};
@@ -220,9 +247,24 @@ LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_
   const LimitViolation legs = checkLegs(lengths_m);
   if (!legs.ok()) return legs;
   // cond_2(J) <= ||J||_F ||J^-1||_F: when that bound is already below the limit the SVD is not
-  // needed for the verdict (the margin covers the rounding of the bound itself).
+  // needed for the verdict (the margin covers the rounding of the bound itself). With a cache,
+  // 1 / ||J^-1||_F comes from Weyl's inequality first (ConditionCache).
   if (J.allFinite()) {
-    const double bound = J.norm() * inverseFrobeniusNorm(J);
+    const double j_norm = J.norm();
+    if (cache != nullptr && cache->sigma_min_lower > 0.0) {
+      const double sigma_lower = cache->sigma_min_lower - (J - cache->jacobian).norm();
+      if (sigma_lower > 0.0 && j_norm / sigma_lower * (1.0 + 1e-12) <= max_condition) {
+        ++cache->reuses;
+        return {};
+      }
+    }
+    const double inv_norm = inverseFrobeniusNorm(J);
+    if (cache != nullptr) {
+      ++cache->refreshes;
+      cache->jacobian = J;
+      cache->sigma_min_lower = std::isfinite(inv_norm) && inv_norm > 0.0 ? 1.0 / inv_norm : 0.0;
+    }
+    const double bound = j_norm * inv_norm;
     if (std::isfinite(bound) && bound * (1.0 + 1e-12) <= max_condition) return {};
   }
   const double cond = conditionNumber(top_in_base);

@@ -706,6 +706,78 @@ TEST(StewartKinematics, CheckPoseBoundAgreesWithTheExactConditionNumber) {
   EXPECT_FALSE(legs.allFinite());
 }
 
+/// The cached bound (ConditionCache, Weyl's inequality) gives the verdict of the exact condition
+/// number (an SVD, the independent reference) along a docking-speed trajectory and across jumps,
+/// at limits just above and below it, and does spare the inversion along the trajectory.
+TEST(StewartKinematics, TheCachedConditionBoundGivesTheExactVerdict) {
+  const StewartGeometry& g = referenceGeometry();
+  const StewartKinematics k(g);
+  const std::array<double, 6> factors{0.5, 0.99, 1.01, 2.0, 6.0, 100.0};
+  std::array<ConditionCache, 6> caches;
+  int singular = 0, in_stroke = 0;
+  const auto checkAll = [&](const Pose& pose, const char* where, int i) {
+    const double cond = k.conditionNumber(pose);
+    const LimitViolation stroke = k.checkLegs(k.inverse(pose));
+    in_stroke += stroke.ok() ? 1 : 0;
+    for (std::size_t f = 0; f < factors.size(); ++f) {
+      const double limit = factors[f] * cond;
+      LegVector legs;
+      const LimitViolation v = k.checkPose(pose, limit, legs, caches[f]);
+      ASSERT_EQ(legs, k.inverse(pose)) << where << " " << i;
+      if (!stroke.ok()) {  // the stroke is checked first
+        ASSERT_EQ(v.kind, stroke.kind) << where << " " << i;
+      } else if (cond <= limit) {
+        ASSERT_TRUE(v.ok()) << where << " " << i << ": cond " << cond << " limit " << limit;
+      } else {
+        ++singular;
+        ASSERT_EQ(v.kind, LimitKind::kSingular) << where << " " << i;
+        ASSERT_DOUBLE_EQ(v.value, cond);
+      }
+    }
+  };
+  // 4 s at 1 kHz along the FkTracker test's trajectory (slow, then at the leg speed limit).
+  const int n = 4000;
+  for (int i = 0; i < n; ++i) {
+    const double t = 1e-3 * i;
+    const double a = i < n / 2 ? 0.01 : 0.1;
+    checkAll(makePose(Vec3(a * std::sin(1.1 * t), -a * std::sin(0.8 * t), 0.5 * a * std::sin(2.0 * t)),
+                      Vec3(5 * a * std::sin(0.9 * t), 3 * a * std::sin(1.4 * t), -4 * a * std::sin(0.6 * t)),
+                      g.home_top_in_base),
+             "trajectory", i);
+  }
+  EXPECT_GE(in_stroke, n / 2);  // the slow half at least
+  EXPECT_EQ(singular, 2 * in_stroke);
+  // With the limit 100 times the exact value (the shipped max_condition is 100; cond is a few
+  // here) nearly every verdict along the trajectory comes from the cache.
+  const auto checked = static_cast<std::uint64_t>(in_stroke);
+  EXPECT_EQ(caches[5].reuses + caches[5].refreshes, checked);
+  EXPECT_GE(caches[5].reuses, checked - checked / 100);
+  // Just above the exact value the cache can prove nothing: every verdict is the inversion's or
+  // the SVD's, never a wrong "ok" from a stale bound.
+  EXPECT_EQ(caches[2].reuses, 0u);
+  // Jumps across the workspace (the cache far from the pose), and the Fichter singularity
+  // (yaw 90 deg, unlimited stroke) after a well-conditioned pose with a generous limit cached.
+  std::mt19937 rng(78);
+  singular = in_stroke = 0;
+  for (int i = 0; i < 500; ++i) checkAll(sampleWorkspace(rng, g.home_top_in_base), "jump", i);
+  EXPECT_EQ(singular, 2 * in_stroke);
+  StewartGeometry wide = g;
+  for (LegGeometry& leg : wide.legs) {
+    leg.min_length_m = 0.0;
+    leg.max_length_m = 100.0;
+  }
+  const StewartKinematics kw(wide);
+  ConditionCache cache;
+  LegVector legs;
+  for (int deg = 0; deg <= 90; ++deg) {
+    const Pose pose = makePose(Vec3(0, 0, 1.1), Vec3(0, 0, deg * kDeg), Pose::identity());
+    const double cond = kw.conditionNumber(pose);
+    const LimitViolation v = kw.checkPose(pose, 1e3, legs, cache);
+    EXPECT_EQ(v.ok(), cond <= 1e3) << "yaw " << deg << " deg: cond " << cond;
+  }
+  EXPECT_GT(cache.reuses, 0u);
+}
+
 /// First violation by the independent reference, in the documented order (leg index order;
 /// min length before max length).
 LimitViolation refFirstViolation(const LegVector& l) {
@@ -873,6 +945,8 @@ TEST(StewartKinematics, PerTickMethodsDoNotAllocate) {
   twist.linear_mps = Vec3(0.1, -0.05, 0.02);
   twist.angular_radps = Vec3(0.01, 0.02, -0.03);
   FkTracker tracker(k);
+  ConditionCache condition_cache;
+  LegVector lengths_scratch;
 
   // Positive control: the counter sees both operator new and (when interposed) raw malloc.
   {
@@ -897,6 +971,7 @@ TEST(StewartKinematics, PerTickMethodsDoNotAllocate) {
       sink += fk.residual_m;
       sink += static_cast<double>(k.checkLegs(lengths[i], &rates).leg);
       sink += static_cast<double>(k.checkPose(poses[i]).leg);
+      sink += static_cast<double>(k.checkPose(poses[i], 100.0, lengths_scratch, condition_cache).leg);
       LegVector legs;
       sink += static_cast<double>(k.checkPose(poses[i], 1e3, legs).leg) + legs.sum();
       sink += tracker.solve(lengths[i]).residual_m + tracker.solveCold(lengths[i]).residual_m;

@@ -106,6 +106,7 @@ class DockingModel {
   model::Pose P_in_top_inv_;
   double ramp_start_s_ = 0.0;  ///< time of the last reset(): the ramp-in's τ = 0
   model::Twist ramp_v0_;       ///< relative twist at the last reset(), in A
+  model::ConditionCache condition_;  ///< the workspace check's bound along the commanded poses
   TickOutput out_;
 };
 

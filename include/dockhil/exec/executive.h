@@ -235,6 +235,7 @@ class Executive {
   model::LegVector start_legs_ = model::LegVector::Zero();
   model::LimitViolation start_limit_;  ///< the start pose's first violated limit (none: ok)
   model::Pose home_pose_;      ///< the platform's geometric home (stopping target)
+  model::ConditionCache condition_;  ///< acceptTopCommand()'s workspace bound along the commanded poses
   model::Pose last_top_cmd_;
   model::Pose prev_top_cmd_;   ///< the command one tick earlier (velocity at a stop)
   model::Pose top_uncompensated_;  ///< the dynamics' relative pose carried to the top (before compensation)

@@ -12,6 +12,7 @@
 
 #include "dockhil/error.h"
 #include <array>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -87,6 +88,18 @@ struct FkResult {
 };
 
 /// Inverse and forward kinematics. All methods are const, allocation-free and real-time safe.
+/// What checkPose() may reuse along a trajectory: a Jacobian J_r checked earlier and a lower
+/// bound s_r <= sigma_min(J_r) (1 / ||J_r^-1||_F). Weyl's inequality for singular values gives
+/// sigma_min(J) >= s_r - ||J - J_r||_2 >= s_r - ||J - J_r||_F for any J, so
+/// cond_2(J) <= ||J||_F / (s_r - ||J - J_r||_F) proves a nearby pose below the limit without
+/// inverting its Jacobian. checkPose() sets and refreshes it itself; a default one is empty.
+struct ConditionCache {
+  Mat6 jacobian = Mat6::Zero();   ///< J_r
+  double sigma_min_lower = 0.0;   ///< s_r, 1 / ||J_r^-1||_F; 0 = nothing cached
+  std::uint64_t reuses = 0;       ///< verdicts proved from the cache (figures and tests)
+  std::uint64_t refreshes = 0;    ///< inversions that (re)filled it
+};
+
 class StewartKinematics {
  public:
   explicit StewartKinematics(StewartGeometry geometry);
@@ -123,7 +136,16 @@ class StewartKinematics {
   /// returns the verdict and writes the leg lengths (NaN for a non-finite pose).
   [[nodiscard]] LimitViolation checkPose(const Pose& top_in_base, double max_condition, LegVector& lengths_m) const;
 
+  /// The same along a trajectory: the bound from `cache` (see ConditionCache) first, the
+  /// inversion only when that does not prove the pose, which refills the cache. Same verdict and
+  /// reported value as without the cache; no allocation.
+  [[nodiscard]] LimitViolation checkPose(const Pose& top_in_base, double max_condition, LegVector& lengths_m,
+                                         ConditionCache& cache) const;
+
  private:
+  LimitViolation checkPose(const Pose& top_in_base, double max_condition, LegVector& lengths_m,
+                           ConditionCache* cache) const;
+
   StewartGeometry geometry_;
 };
 
