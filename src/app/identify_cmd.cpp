@@ -113,6 +113,12 @@ IdentifyCli parse(int argc, char** argv) {
       }
       if (o.opt.reversal.speeds_mps.size() < 2)
         throw UsageError("--reversal-speeds needs two speeds or more, comma separated (m/s), not '" + v + "'");
+    } else if (a == "--estimator") {
+      const std::string v = value("--estimator");
+      if (v == "auto") o.opt.estimator = ident::EstimatorChoice::kAuto;
+      else if (v == "on") o.opt.estimator = ident::EstimatorChoice::kOn;
+      else if (v == "off") o.opt.estimator = ident::EstimatorChoice::kOff;
+      else throw UsageError("--estimator must be auto, on or off, not '" + v + "'");
     } else if (a == "--quiet") {
       o.quiet = true;
     } else if (a == "-h" || a == "--help") {
@@ -144,6 +150,11 @@ void printResult(const ident::IdentifyResult& r) {
   std::printf("  S(s) for the compensation: wn %.4f +- %.4f Hz, zeta %.4f +- %.4f, delay %.3f +- %.3f ms%s\n", r.wn_hz,
               r.wn_ci, r.zeta, r.zeta_ci, r.delay_s * 1e3, r.delay_ci * 1e3,
               r.order == 4 ? " (plus a structural mode, left out of S(s))" : "");
+  if (r.force_noise_samples >= 2)
+    std::printf("  F/T force noise at rest (tare, %d samples): %.4g N (1 sigma)%s\n", r.force_noise_samples,
+                r.force_noise_N,
+                r.estimator ? ": the predictor's estimator on (estimator_bandwidth_hz 30, target_frequency_hz 40)"
+                            : r.estimator_configured_hz > 0.0 ? ": the configuration's estimator kept" : "");
   if (!r.lost_motion_measured) return;
   if (r.delay_lag_matched)
     std::printf("  delay matched to the reversal test's steady lag L: %.3f +- %.3f ms (the multisine's fit alone: %.3f ms)\n",
@@ -183,6 +194,10 @@ const char* identifyUsage() {
          "  --reversal-amplitude M   Excursion each side of the start (default 0.0005 m).\n"
          "  --reversal-speeds V1,V2[,...]   Its constant speeds, m/s (default 0.001,0.003): the\n"
          "                    lost motion d per leg from the steady lag at two speeds or more.\n"
+         "  --estimator auto|on|off   The predictor's noise shaping in the file written:\n"
+         "                    compensation.estimator_bandwidth_hz 30 with target_frequency_hz 40.\n"
+         "                    auto (default): when the F/T force noise measured at rest during the\n"
+         "                    tare exceeds 0.05 N (1 sigma) and the configuration has no estimator.\n"
          "  --quiet           No progress bar.\n"
          "The excitation is checked against the stroke, workspace, contact gap and the leg velocity,\n"
          "acceleration and jerk limits before the session; one that would leave them is refused (exit 2).\n";

@@ -1,6 +1,8 @@
 #include "dockhil/ident/identify.h"
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -15,15 +17,23 @@
 namespace dockhil::ident {
 namespace {
 
-/// Records the targets sent and the lengths reported, from the first running tick on.
+/// Records the targets sent and the lengths reported, from the first running tick on; and the
+/// raw F/T force of the tare's fresh samples (the platform at rest), for the noise.
 class Recorder final : public exec::TelemetrySink {
  public:
+  static constexpr std::size_t kRestCapacity = 1u << 14;
   explicit Recorder(std::size_t capacity) {
     for (auto& v : u_) v.reserve(capacity);
     for (auto& v : y_) v.reserve(capacity);
     running_.reserve(capacity);
+    rest_.reserve(kRestCapacity);
   }
   void onTick(const telemetry::TelemetrySample& r) noexcept override {
+    if (!started_ && telemetry::textView(r.state.name) == "tare" && !r.wrench.stale &&
+        r.wrench.sensor_counter != last_counter_ && rest_.size() < rest_.capacity()) {
+      rest_.push_back(r.wrench.raw_force_N);
+      last_counter_ = r.wrench.sensor_counter;
+    }
     const bool running = telemetry::textView(r.state.name) == "running";
     if (!started_ && !running) return;
     started_ = true;
@@ -37,8 +47,27 @@ class Recorder final : public exec::TelemetrySink {
   void onEvent(const telemetry::TelemetryEvent& /*e*/) noexcept override {}
   std::array<std::vector<double>, 6> u_, y_;
   std::vector<bool> running_;
+  std::vector<std::array<double, 3>> rest_;
+  std::int64_t last_counter_ = -1;
   bool started_ = false;
 };
+
+/// The force noise at rest: per axis the sample standard deviation (the bias and the load at
+/// rest are constant), the rms over the axes.
+void restNoise(const std::vector<std::array<double, 3>>& f, IdentifyResult& res) {
+  res.force_noise_samples = static_cast<int>(f.size());
+  if (f.size() < 2) return;
+  double var = 0.0;
+  for (std::size_t a = 0; a < 3; ++a) {
+    double mean = 0.0;
+    for (const auto& s : f) mean += s[a];
+    mean /= static_cast<double>(f.size());
+    double ss = 0.0;
+    for (const auto& s : f) ss += (s[a] - mean) * (s[a] - mean);
+    var += ss / static_cast<double>(f.size() - 1);
+  }
+  res.force_noise_N = std::sqrt(var / 3.0);
+}
 
 /// Progress for the caller: the fraction of the excitation done.
 class Progress final : public exec::TickObserver {
@@ -183,6 +212,16 @@ IdentifyResult runIdentification(const config::RigConfig& cfg, const model::Stew
     res.error = "the run recorded " + std::to_string(rec.running_.size()) + " ticks, fewer than the " +
                 std::to_string(need) + " the excitation needs";
     return res;
+  }
+  restNoise(rec.rest_, res);
+  res.estimator_configured_hz = cfg.compensation.estimator_bandwidth_hz;
+  switch (options.estimator) {
+    case EstimatorChoice::kOn: res.estimator = true; break;
+    case EstimatorChoice::kOff: res.estimator = false; break;
+    case EstimatorChoice::kAuto:
+      res.estimator = res.force_noise_samples >= 2 && res.force_noise_N > kEstimatorNoiseThresholdN &&
+                      !(cfg.compensation.estimator_bandwidth_hz > 0.0);
+      break;
   }
   const auto& prior = cfg.compensation.platform;  // the compensator's current S(s): a start, never the plant's
   int n_fit = 0, n_res = 0;
@@ -334,6 +373,20 @@ std::string compensationYaml(const IdentifyResult& r, const std::string& base_co
                 "    delay_s: %.7f\n",
                 base_config.c_str(), r.wn_hz, r.zeta, r.delay_s);
   out += buf;
+  if (r.force_noise_samples >= 2) {
+    std::snprintf(buf, sizeof buf, "  # F/T force noise at rest (the tare, %d samples): %.4g N (1 sigma, rms of the axes)%s\n",
+                  r.force_noise_samples, r.force_noise_N,
+                  r.estimator ? "" : r.estimator_configured_hz > 0.0 ? "; the configuration's estimator kept" : "");
+    out += buf;
+  }
+  if (r.estimator) {
+    std::snprintf(buf, sizeof buf,
+                  "  # the predictor's noise shaping for a noisy sensor (docs/identification.md, \"Sensor noise\")\n"
+                  "  estimator_bandwidth_hz: %.6g\n"
+                  "  target_frequency_hz: %.6g\n",
+                  kEstimatorBandwidthHz, kEstimatorTargetFrequencyHz);
+    out += buf;
+  }
   if (r.lost_motion_measured) {
     std::string comment = "  # lost motion (reversal test): per leg d +- 95 %, linear lag L +- 95 %\n";
     std::string list;
@@ -428,6 +481,9 @@ nlohmann::json toJson(const IdentifyResult& r) {
           {"delay_ci", r.delay_ci},
           {"order", r.order},
           {"resonance_hz", r.resonance_hz},
+          {"force_noise_N", r.force_noise_N},
+          {"force_noise_samples", r.force_noise_samples},
+          {"estimator", r.estimator},
           {"excitation",
            {{"peak_offset_m", r.check.peak_offset_m},
             {"peak_velocity_mps", r.check.peak_velocity_mps},

@@ -45,6 +45,7 @@ expect 2 "unknown option '--bogus' for identify" -- identify --bogus
 expect 2 "excitation refused before the session: peak leg acceleration .* exceeds" -- identify --amplitude 0.003 --quiet --out "$tmp/x.yaml"
 expect 2 "only 4 distinct lines" -- identify --fmax 2 --quiet --out "$tmp/x.yaml"
 expect 2 "--legs takes leg numbers 1..6" -- identify --legs 7
+expect 2 "--estimator must be auto, on or off, not 'maybe'" -- identify --estimator maybe
 expect 2 "--reversal-speeds needs two speeds or more" -- identify --reversal-speeds 0.001
 expect 2 "--reversal-speeds needs a number" -- identify --reversal-speeds 0.001,fast
 expect 2 "--reversal-amplitude needs a number" -- identify --reversal-amplitude 0.02

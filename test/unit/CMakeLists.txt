@@ -69,7 +69,7 @@ dockhil_add_test(NAME test_leg_differences SOURCES test_leg_differences.cpp LIBS
 dockhil_add_test(NAME test_loop_runner SOURCES test_loop_runner.cpp LIBS dockhil::exec dockhil::validation dockhil::vrig ALLOC_COUNTER LABELS unit)
 # dockhil identify against the true plant (only the test reads it), refusals before the session.
 dockhil_add_test(NAME test_ident SOURCES test_ident.cpp LIBS dockhil::ident LABELS unit)
-dockhil_add_test(NAME test_calibrate SOURCES test_calibrate.cpp LIBS dockhil::validation LABELS unit)
+dockhil_add_test(NAME test_calibrate SOURCES test_calibrate.cpp LIBS dockhil::validation dockhil::ident LABELS unit)
 
 # The model includes only model headers; io only io headers and model/types.h.
 add_test(NAME include_rules COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/include_rules.sh WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

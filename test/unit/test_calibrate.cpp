@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "dockhil/ident/identify.h"
 #include "dockhil/validation/calibrate.h"
 
 namespace dockhil::validation {
@@ -108,6 +109,68 @@ TEST(Calibrate, AJointFitOverTwoStiffnessesHoldsOnACaseItDidNotRun) {
   ASSERT_TRUE(v.metrics.ok) << v.failure;
   EXPECT_LE(v.metrics.rebound_error, o.target_rebound_error);
   EXPECT_LE(v.metrics.frequency_error, o.target_frequency_error);
+}
+
+// The realistic flow on a noisy F/T sensor (issue 9, "metrics that survive noise"): the realistic
+// preset with 0.5 N of force noise, identified (the noise measured at rest turns the predictor's
+// estimator on), calibrated with it in place, run at 0.5 N. Against two references: the same
+// file run without sensor noise, whose R and wnc the noisy run's 95 % intervals must hold (R > 0,
+// no fault); and the same identification without the estimator (--estimator off), whose
+// calibration cannot start and whose run stops on the leg acceleration limit: the raw
+// predictor's jerk, the force noise's backward difference through D(s), is what trips it.
+TEST(Calibrate, ANoisySensorIsIdentifiedCalibratedAndRunWithThePredictorsEstimator) {
+  const std::string preset = std::string(DOCKHIL_SOURCE_DIR) + "/config/presets/realistic.yaml";
+  const std::vector<std::string> noisy{"sensor.noise_force_N=0.5"};
+  const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_calibrate";
+  std::filesystem::create_directories(dir);
+  auto load = [](const std::string& file, const std::vector<std::string>& ov) {
+    config::RigConfig cfg = config::loadRigConfig(file, ov);
+    const model::StewartGeometry geo = config::loadPlatform(cfg);
+    config::resolveMounting(cfg, geo);
+    return std::make_pair(cfg, geo);
+  };
+  const auto [rig, geo] = load(preset, noisy);
+  const model::StewartKinematics kin(geo);
+  for (const bool estimator : {true, false}) {
+    ident::IdentifyOptions io;
+    io.excitation.periods = 2;
+    io.estimator = estimator ? ident::EstimatorChoice::kAuto : ident::EstimatorChoice::kOff;
+    const ident::IdentifyResult id = ident::runIdentification(rig, kin, io);
+    ASSERT_TRUE(id.ok) << id.error;
+    EXPECT_EQ(id.estimator, estimator);
+    const std::string id_path = (dir / (estimator ? "noisy_id.yaml" : "noisy_id_raw.yaml")).string();
+    std::ofstream(id_path) << ident::compensationYaml(id, preset);
+    const config::RigConfig c_id = load(id_path, noisy).first;
+    EXPECT_EQ(c_id.compensation.estimator_bandwidth_hz, estimator ? ident::kEstimatorBandwidthHz : 0.0);
+    const CalibrationResult cal = calibrate(c_id, kin, CalibrateOptions{});
+    if (!estimator) {
+      EXPECT_FALSE(cal.error.empty());  // the first runs stop: nothing to calibrate from
+      const RunResult v = runValidation(c_id, kin, false);
+      EXPECT_TRUE(v.rig_fault);
+      EXPECT_NE(v.failure.find("leg_acceleration"), std::string::npos) << v.failure;
+      continue;
+    }
+    ASSERT_TRUE(cal.error.empty()) << cal.error;
+    const std::string cal_path = (dir / "noisy_cal.yaml").string();
+    std::ofstream(cal_path) << calibrationYaml(cal, c_id, id_path);
+    const config::RigConfig c = load(cal_path, noisy).first;
+    const RunResult v = runValidation(c, kin, false);
+    ASSERT_TRUE(v.failure.empty()) << v.failure;
+    ASSERT_TRUE(v.metrics.ok);
+    config::RigConfig quiet = c;
+    quiet.plant.sensor.noise_force_N = 0.0;
+    quiet.plant.sensor.noise_torque_Nm = 0.0;
+    const RunResult q = runValidation(quiet, kin, false);
+    ASSERT_TRUE(q.failure.empty()) << q.failure;
+    EXPECT_GT(v.metrics.rebound, 0.0);
+    EXPECT_LE(std::abs(v.metrics.rebound - q.metrics.rebound), v.metrics.rebound_ci95)
+        << v.metrics.rebound << " +- " << v.metrics.rebound_ci95 << " vs " << q.metrics.rebound;
+    EXPECT_LE(std::abs(v.metrics.wnc_radps - q.metrics.wnc_radps), v.metrics.wnc_ci95_radps)
+        << v.metrics.wnc_radps << " +- " << v.metrics.wnc_ci95_radps << " vs " << q.metrics.wnc_radps;
+    // Calibrated with the estimator in place: the noise-free run meets the targets.
+    EXPECT_LE(q.metrics.rebound_error, 1e-3);
+    EXPECT_LE(q.metrics.frequency_error, 2e-3);
+  }
 }
 
 // --tune-transition (issue 9, the stiff contacts): on the realistic preset with the compensation

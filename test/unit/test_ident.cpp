@@ -85,9 +85,65 @@ TEST(Identify, RecoversAKnownPlantLegByLeg) {
   EXPECT_NEAR(c.compensation.platform.damping_ratio, res.zeta, 1e-5);
   EXPECT_NEAR(c.compensation.platform.delay_s, res.delay_s, 1e-7);
   EXPECT_EQ(c.plant.contact.stiffness_N_per_m, r.cfg.plant.contact.stiffness_N_per_m);
+  // The F/T noise at rest (the tare): the plant's sigma and its quantum's q^2/12 (the test's own
+  // knowledge), within 15 % (about 3.5 standard errors of a standard deviation from ~300 samples).
+  // 0.5 N is beyond the threshold: the file carries the predictor's estimator and the lower T(s).
+  const auto& sensor = r.cfg.plant.sensor;
+  const double sigma = std::hypot(sensor.noise_force_N, sensor.quantum_force_N / std::sqrt(12.0));
+  EXPECT_GE(res.force_noise_samples, 50);
+  EXPECT_NEAR(res.force_noise_N / sigma, 1.0, 0.15) << res.force_noise_N;
+  EXPECT_TRUE(res.estimator);
+  EXPECT_EQ(r.cfg.compensation.estimator_bandwidth_hz, 0.0);
+  EXPECT_EQ(c.compensation.estimator_bandwidth_hz, kEstimatorBandwidthHz);
+  EXPECT_EQ(c.compensation.target_frequency_hz, kEstimatorTargetFrequencyHz);
   // The response data for the Bode plot.
   const auto j = toJson(res);
   EXPECT_EQ(j["legs"].size(), 6u);
+}
+
+// The F/T noise measured at rest decides the estimator (EstimatorChoice): a quiet sensor (the
+// reference's 0.02 N) keeps the compensation's raw predictor, --estimator on and off override the
+// measurement, and a configuration that has an estimator keeps its own. The measured sigma
+// against the plant's (read by the test only) and its quantum's q^2/12. Short sessions: one leg,
+// two periods, no reversal test (the noise is measured during the tare, before any motion).
+TEST(Identify, TheForceNoiseAtRestDecidesThePredictorsEstimator) {
+  struct Case {
+    std::vector<std::string> overrides;
+    EstimatorChoice choice;
+    bool written;
+    double configured_hz;
+  };
+  const std::vector<Case> cases{{{}, EstimatorChoice::kAuto, false, 0.0},
+                                {{}, EstimatorChoice::kOn, true, 0.0},
+                                {{"sensor.noise_force_N=0.5"}, EstimatorChoice::kOff, false, 0.0},
+                                {{"sensor.noise_force_N=0.5", "compensation.estimator_bandwidth_hz=20"},
+                                 EstimatorChoice::kAuto, false, 20.0}};
+  const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_ident";
+  std::filesystem::create_directories(dir);
+  int k = 0;
+  for (const Case& cs : cases) {
+    const Rig r = load(cs.overrides);
+    IdentifyOptions o;
+    o.excitation.legs = {false, true, false, false, false, false};
+    o.excitation.periods = 2;
+    o.lost_motion = false;
+    o.estimator = cs.choice;
+    const IdentifyResult res = runIdentification(r.cfg, *r.kin, o);
+    ASSERT_TRUE(res.ok) << res.error;
+    const auto& sensor = r.cfg.plant.sensor;
+    const double sigma = std::hypot(sensor.noise_force_N, sensor.quantum_force_N / std::sqrt(12.0));
+    EXPECT_NEAR(res.force_noise_N / sigma, 1.0, 0.15) << k << ": " << res.force_noise_N;
+    EXPECT_EQ(res.estimator, cs.written) << k;
+    const std::string path = (dir / ("identified_noise_" + std::to_string(k) + ".yaml")).string();
+    const std::string yaml = compensationYaml(res, kRef);
+    std::ofstream(path) << yaml;
+    EXPECT_NE(yaml.find("F/T force noise at rest"), std::string::npos) << yaml;
+    // The overrides as identify's command line writes them into its file: the base's own keys.
+    const config::RigConfig c = config::loadRigConfig(path, cs.overrides);
+    EXPECT_EQ(c.compensation.estimator_bandwidth_hz, cs.written ? kEstimatorBandwidthHz : cs.configured_hz) << k;
+    EXPECT_EQ(c.compensation.target_frequency_hz, cs.written ? kEstimatorTargetFrequencyHz : 60.0) << k;
+    ++k;
+  }
 }
 
 TEST(Identify, FindsAStructuralResonanceWhereTheDataAsksForIt) {

@@ -10,7 +10,10 @@
 /// gets is the mean of the legs' fits; what the compensation never sees is the plant's own
 /// parameters: only the rig's records. After the multisine, in the same session, the reversal
 /// test of reversal.h measures each leg's lost motion (friction and play) and its steady ramp
-/// lag: the lost motion becomes compensation.lost_motion, the lag sets S(s)'s delay.
+/// lag: the lost motion becomes compensation.lost_motion, the lag sets S(s)'s delay. The F/T
+/// force noise is measured at rest during the session's tare; a noisy sensor gets the
+/// predictor's noise shaping (compensation.estimator_bandwidth_hz with a lower T(s)), so that
+/// `calibrate` tunes, and the experiment runs, the compensation with the estimator in place.
 
 #include <array>
 #include <atomic>
@@ -27,6 +30,21 @@
 
 namespace dockhil::ident {
 
+/// Whether the written compensation gets the predictor's noise shaping (docs/identification.md,
+/// "Sensor noise"): kAuto when the force noise measured at rest exceeds kEstimatorNoiseThresholdN
+/// and the configuration has no estimator yet; kOn always; kOff never.
+enum class EstimatorChoice { kAuto, kOn, kOff };
+
+/// 1-sigma F/T force noise above which kAuto writes the estimator: the raw third-order predictor
+/// passes the noise's backward difference through D(s)'s high-frequency gain to the legs, and
+/// beyond about 0.05 N that trips the reference's leg limits (docs/validation.md "Noise"; the
+/// realistic preset's 40 m/s^2 trip from 0.1 N).
+inline constexpr double kEstimatorNoiseThresholdN = 0.05;
+/// What is written then: the estimator and T(s) pairing measured to keep 1 N inside the
+/// reference leg limits (compensation.estimator_bandwidth_hz, compensation.target_frequency_hz).
+inline constexpr double kEstimatorBandwidthHz = 30.0;
+inline constexpr double kEstimatorTargetFrequencyHz = 40.0;
+
 struct IdentifyOptions {
   ExcitationSpec excitation;
   double margin = 0.8;   ///< fraction of each drive limit the excitation may use
@@ -35,6 +53,7 @@ struct IdentifyOptions {
   /// lost motion d per leg, written as compensation.lost_motion.
   bool lost_motion = true;
   ReversalSpec reversal;
+  EstimatorChoice estimator = EstimatorChoice::kAuto;
   /// Not null: the fraction of the excitation done (0..1), written by the loop thread each tick.
   std::atomic<double>* progress = nullptr;
 };
@@ -68,6 +87,16 @@ struct IdentifyResult {
   /// test measured, free of the friction the multisine's fit takes for lag. The multisine's own:
   bool delay_lag_matched = false;
   double delay_multisine_s = 0.0;
+  /// The F/T force noise at rest: the sample standard deviation of the raw force over the tare's
+  /// fresh samples (the platform holds still), the rms over the three axes, N; and how many
+  /// samples per axis (0: the session had no tare, nothing measured).
+  double force_noise_N = 0.0;
+  int force_noise_samples = 0;
+  /// The compensation written gets compensation.estimator_bandwidth_hz = kEstimatorBandwidthHz
+  /// and target_frequency_hz = kEstimatorTargetFrequencyHz (options.estimator, the noise above).
+  bool estimator = false;
+  /// The configuration identified already had an estimator (kAuto leaves it as it is).
+  double estimator_configured_hz = 0.0;
 };
 
 /// The check runIdentification() makes before its session, without a rig (a program refuses an
