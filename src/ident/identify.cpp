@@ -373,15 +373,8 @@ std::string compensationYaml(const IdentifyResult& r, const std::string& base_co
                 "    delay_s: %.7f\n",
                 base_config.c_str(), r.wn_hz, r.zeta, r.delay_s);
   out += buf;
-  if (r.force_noise_samples >= 2) {
-    std::snprintf(buf, sizeof buf, "  # F/T force noise at rest (the tare, %d samples): %.4g N (1 sigma, rms of the axes)%s\n",
-                  r.force_noise_samples, r.force_noise_N,
-                  r.estimator ? "" : r.estimator_configured_hz > 0.0 ? "; the configuration's estimator kept" : "");
-    out += buf;
-  }
   if (r.estimator) {
     std::snprintf(buf, sizeof buf,
-                  "  # the predictor's noise shaping for a noisy sensor (docs/identification.md, \"Sensor noise\")\n"
                   "  estimator_bandwidth_hz: %.6g\n"
                   "  target_frequency_hz: %.6g\n",
                   kEstimatorBandwidthHz, kEstimatorTargetFrequencyHz);
@@ -410,6 +403,16 @@ std::string compensationYaml(const IdentifyResult& r, const std::string& base_co
                     r.delay_multisine_s * 1e3);
       out += buf;
     }
+  }
+  // Column-0 comments: identify's --set overlay keeps only those.
+  if (r.force_noise_samples >= 2) {
+    std::snprintf(buf, sizeof buf, "# F/T force noise at rest (the tare, %d samples): %.4g N (1 sigma, rms of the axes)%s\n",
+                  r.force_noise_samples, r.force_noise_N,
+                  r.estimator ? ": estimator_bandwidth_hz and target_frequency_hz above are the predictor's noise\n"
+                                "# shaping for a noisy sensor (docs/identification.md, \"Sensor noise\")"
+                  : r.estimator_configured_hz > 0.0 ? "; the configuration's estimator kept"
+                                                    : "");
+    out += buf;
   }
   return out;
 }
