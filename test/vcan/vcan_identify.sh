@@ -43,6 +43,12 @@ for a, b in zip(can["lost_motion"], loc["lost_motion"]):
         if abs(a[k] - b[k]) > 1e-6 * max(abs(b[k]), 1e-6):
             print(f"FAIL: leg {a['leg']} lost motion {k}: can {a[k]!r} vs in process {b[k]!r}"); bad = 1
 if len(can["lost_motion"]) != 6: print("FAIL: not six lost-motion fits"); bad = 1
+# The F/T noise at rest (the tare's samples, over the CAN F/T stream): the same sensor model and
+# seed behind both, so the same figure within the CAN frame's force resolution.
+if not (can["force_noise_samples"] >= 50 and abs(can["force_noise_N"] - loc["force_noise_N"]) <= 0.1 * loc["force_noise_N"]):
+    print(f"FAIL: force noise at rest: can {can['force_noise_N']!r} ({can['force_noise_samples']} samples) vs in process "
+          f"{loc['force_noise_N']!r} ({loc['force_noise_samples']})"); bad = 1
+if can["estimator"] or loc["estimator"]: print("FAIL: the preset's 0.03 N turned the estimator on"); bad = 1
 if len(can["legs"]) != 6: print("FAIL: not six legs"); bad = 1
 print("PASS: CAN identification equals the in-process one" if not bad else "")
 sys.exit(bad)
