@@ -67,6 +67,13 @@ for r in range(runs):
     lat, comp = fig(loop, "latency_us"), fig(loop, "compute_us")
     run = fig(loop, "running_compute_us")
     bins = [(int(a), int(b)) for a, b in re.findall(r"^(\d+)\s+(\d+)\s*$", hist, re.M)]
+    # Samples beyond the histogram's range (-h 2000: the host stalls of several ms) are not in
+    # the bins; cyclictest counts them as overflows. They belong to the percentiles and to the
+    # misses (as one bin beyond the range: percentiles that fall there read as its bound).
+    m = re.search(r"# Histogram Overflows:\s+(\d+)", hist)
+    overflows = int(m.group(1)) if m else 0
+    if overflows:
+        bins.append((max((us for us, _ in bins), default=0) + 1, overflows))
     total = sum(c for _, c in bins)
     if total == 0:
         print("cyclictest: no histogram (needs root / CAP_SYS_NICE?)")
@@ -83,6 +90,9 @@ for r in range(runs):
     rows["ct p50"].append(ct["p50"]); rows["ct p99"].append(ct["p99"])
     rows["compute p99"].append(comp["p99"]); rows["running compute p99"].append(run["p99"])
     rows["overruns"].append(float(re.search(r"overruns (\d+)", loop).group(1)))
+    m = re.search(r"overruns by cause: host stall (\d+) .*own work (\d+)", loop)
+    rows.setdefault("overruns: host stall", []).append(float(m.group(1)) if m else float("nan"))
+    rows.setdefault("overruns: own work", []).append(float(m.group(2)) if m else float("nan"))
     m = re.search(r"faults in cycles: minflt (\d+)", loop)
     rows["minflt in cycles"].append(float(m.group(1)) if m else float("nan"))
     m = re.search(r"involuntary (\d+)", loop)
