@@ -11,15 +11,18 @@
 // (--cpu-dma-latency: executive.realtime.cpu_dma_latency_us, -1 = none; --publisher: the
 // daemon's publisher thread publishing the ticks' telemetry, e.g. udpm://239.255.76.67:7699?ttl=0,
 // pinned like executive.realtime.helper_cpu; --wake-ahead-us: executive.realtime.wake_ahead_us; --set: config overrides as dockhil --set, after
-// loop.rate_hz = 1e6 / period; --dump: each tick's executive time, compute and wake-up latency and
-// whether it ran in running, one line per tick, written after the loop.) Prints wake-up
+// loop.rate_hz = 1e6 / period; --dump: each tick's executive time, compute, wake-up latency, the
+// thread's CPU time in its cycle, the overruns so far and whether it ran in running, one line per
+// tick, written after the loop.) Prints wake-up
 // latency and compute time p50/p99/max in µs, the overruns, and the loop thread's page faults
 // and context switches inside the cycles.
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <string>
 
 #include "dockhil/config/rig_config.h"
@@ -83,8 +86,13 @@ int main(int argc, char** argv) {
   std::string publisher_url, dump;
   std::vector<std::string> sets{"executive.telemetry.url=\"\""};
   std::string config = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
-  for (int i = 1; i + 1 < argc; i += 2) {
+  for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
+    if (i + 1 >= argc || a.find('=') != std::string::npos) {
+      std::fprintf(stderr, "bench_loop: option %s needs a value after it (--option VALUE, not --option=VALUE)\n",
+                   a.c_str());
+      return 2;
+    }
     if (a == "--period-us") period_us = std::atol(argv[i + 1]);
     else if (a == "--ticks") ticks = std::atol(argv[i + 1]);
     else if (a == "--priority") priority = std::atoi(argv[i + 1]);
@@ -163,6 +171,14 @@ int main(int argc, char** argv) {
     return u;
   };
   long cyc_minflt = 0, cyc_majflt = 0, cyc_nvcsw = 0, cyc_nivcsw = 0;
+  // The loop thread's CPU time in each cycle (its sleep excluded): the loop's own work, the
+  // virtual rig's side included. Storage made before the loop.
+  const auto threadCpuNs = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+  };
+  std::vector<double> cycle_cpu_us(static_cast<std::size_t>(ticks), 0.0);
   const rusage u_start = usage();
   while (done < ticks) {
     hil::CanRig rig(cfg.can, exec_ports, waiter);
@@ -172,8 +188,12 @@ int main(int argc, char** argv) {
     ++sessions;
     while (done < ticks && !ex.finished()) {
       const rusage u0 = usage();
+      const std::int64_t cpu0 = threadCpuNs();
       const bool ok = runner.cycle();
+      const std::int64_t cpu1 = threadCpuNs();
       const rusage u1 = usage();
+      if (static_cast<std::size_t>(done) < cycle_cpu_us.size())
+        cycle_cpu_us[static_cast<std::size_t>(done)] = static_cast<double>(cpu1 - cpu0) * 1e-3;
       cyc_minflt += u1.ru_minflt - u0.ru_minflt;
       cyc_majflt += u1.ru_majflt - u0.ru_majflt;
       cyc_nvcsw += u1.ru_nvcsw - u0.ru_nvcsw;
@@ -222,25 +242,35 @@ int main(int argc, char** argv) {
               cyc_minflt, cyc_majflt, sessions, u_end.ru_minflt - u_start.ru_minflt,
               u_end.ru_majflt - u_start.ru_majflt);
   std::printf("context switches in cycles: voluntary %ld involuntary %ld\n", cyc_nvcsw, cyc_nivcsw);
-  // Each overrun's cause. Tick k overran when tick k-1's cycle (its wake-up latency, its compute,
-  // then the rest: publishing, the virtual rig's side, getrusage) ended after tick k's deadline:
-  // rest = period + latency_k - latency_(k-1) - compute_(k-1). The rest is ~50 µs of the loop's
-  // own work; when it or the wake-up latency took more than half a period, the thread was off the
-  // CPU (the loop thread is never preempted here: 0 involuntary switches), i.e. the host stalled
-  // the vCPU, as cyclictest's misses are. Otherwise the loop's own work overran.
+  // Each overrun's cause. Tick k overran when cycle k-1 (its wake-up, its compute, then the rest:
+  // publishing, the virtual rig's side, getrusage) ended after tick k's deadline.
+  //  - late wake-up: cycle k-1 itself woke more than half a period after its deadline (the timer
+  //    fired, the thread did not run: a vCPU the host had descheduled, as cyclictest's misses);
+  //  - own work: woke in time, and the thread's CPU time in the cycle took more than half a
+  //    period. An upper bound: where the guest does not account the host's steal time per task
+  //    (seen here: a cycle woken 11 ms late had 9.5 ms of "CPU time"), a stall while the thread is
+  //    current counts as its CPU time;
+  //  - elsewhere: neither (the time went while the thread was not running).
+  // The involuntary context switches above say whether anything in the guest preempted it.
   {
     const double period = static_cast<double>(period_us);
-    long host = 0, own = 0;
-    for (std::size_t k = 1; k < sink.ticks.size(); ++k) {
-      const auto& a = sink.ticks[k - 1];
-      const auto& b = sink.ticks[k];
-      if (b.overruns <= a.overruns) continue;  // no new overrun (or a new session's first tick)
-      const double rest = period + b.latency_us - a.latency_us - a.compute_us;
-      if (a.latency_us > 0.5 * period || rest > 0.5 * period) ++host;
-      else ++own;
+    long own = 0, late = 0, elsewhere = 0;
+    double worst_cpu = 0.0;
+    for (std::size_t k = 1; k < sink.ticks.size() && k < cycle_cpu_us.size(); ++k) {
+      if (sink.ticks[k].overruns <= sink.ticks[k - 1].overruns) continue;  // none (or a new session)
+      const double cycle_cpu = cycle_cpu_us[k - 1];
+      if (sink.ticks[k - 1].latency_us > 0.5 * period) {
+        ++late;
+        continue;
+      }
+      worst_cpu = std::max(worst_cpu, cycle_cpu);
+      if (cycle_cpu > 0.5 * period) ++own;
+      else ++elsewhere;
     }
-    std::printf("overruns by cause: host stall %ld (latency or the rest of the cycle over half a period), "
-                "own work %ld\n", host, own);
+    std::printf("overruns by cause: own work %ld (woke in time, the thread's CPU time in the cycle over half a period; "
+                "an upper bound), late wake-up %ld, elsewhere %ld; longest CPU time of an in-time cycle before an "
+                "overrun %.1f us\n",
+                own, late, elsewhere, worst_cpu);
   }
   if (!dump.empty()) {
     std::FILE* out = std::fopen(dump.c_str(), "w");
@@ -248,8 +278,13 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "bench_loop: cannot write --dump %s\n", dump.c_str());
       return 1;
     }
-    std::fprintf(out, "t_s compute_us latency_us running\n");
-    for (const auto& k : sink.ticks) std::fprintf(out, "%.6f %.2f %.2f %d\n", k.t_s, k.compute_us, k.latency_us, k.running ? 1 : 0);
+    std::fprintf(out, "t_s compute_us latency_us cycle_cpu_us overruns running\n");
+    for (std::size_t k = 0; k < sink.ticks.size(); ++k) {
+      const auto& r = sink.ticks[k];
+      std::fprintf(out, "%.6f %.2f %.2f %.2f %lld %d\n", r.t_s, r.compute_us, r.latency_us,
+                   k < cycle_cpu_us.size() ? cycle_cpu_us[k] : 0.0, static_cast<long long>(r.overruns),
+                   r.running ? 1 : 0);
+    }
     std::fclose(out);
   }
   return 0;

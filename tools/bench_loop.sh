@@ -28,8 +28,9 @@ command -v cyclictest >/dev/null || { echo "bench_loop: cyclictest missing (apt-
 [ -x "$BENCH" ] || { echo "bench_loop: $BENCH missing (bash tools/build.sh release)"; exit 2; }
 bargs=(--ticks "$TICKS" --period-us "$PERIOD" --priority "$PRIO" --cpu "$CPU" --cpu-dma-latency "$DMA")
 # cyclictest: one thread, SCHED_FIFO at the same priority and interval, mlockall (-m, as the
-# loop), histogram up to 2000 us for percentiles.
-cargs=(-m -t1 -p "$PRIO" -i "$PERIOD" -l "$TICKS" -q -h 2000)
+# loop), histogram up to 2000 us (or two periods) for percentiles.
+HIST_US=$(( PERIOD * 2 > 2000 ? PERIOD * 2 : 2000 ))  # the histogram reaches past a period: misses are in range
+cargs=(-m -t1 -p "$PRIO" -i "$PERIOD" -l "$TICKS" -q -h "$HIST_US")
 [ "$CPU" -ge 0 ] && cargs+=(-a "$CPU")
 if [ "$CT_DMA" -ge 0 ]; then cargs+=(--latency="$CT_DMA"); else cargs+=(--laptop); fi
 out=$(mktemp -d)
@@ -90,9 +91,9 @@ for r in range(runs):
     rows["ct p50"].append(ct["p50"]); rows["ct p99"].append(ct["p99"])
     rows["compute p99"].append(comp["p99"]); rows["running compute p99"].append(run["p99"])
     rows["overruns"].append(float(re.search(r"overruns (\d+)", loop).group(1)))
-    m = re.search(r"overruns by cause: host stall (\d+) .*own work (\d+)", loop)
-    rows.setdefault("overruns: host stall", []).append(float(m.group(1)) if m else float("nan"))
-    rows.setdefault("overruns: own work", []).append(float(m.group(2)) if m else float("nan"))
+    m = re.search(r"overruns by cause: own work (\d+) .*late wake-up (\d+), elsewhere (\d+)", loop)
+    for key, g in (("own work", 1), ("late wake-up", 2), ("elsewhere", 3)):
+        rows.setdefault("overruns: " + key, []).append(float(m.group(g)) if m else float("nan"))
     m = re.search(r"faults in cycles: minflt (\d+)", loop)
     rows["minflt in cycles"].append(float(m.group(1)) if m else float("nan"))
     m = re.search(r"involuntary (\d+)", loop)

@@ -154,7 +154,13 @@ void printResult(const ident::IdentifyResult& r) {
     std::printf("  F/T force noise at rest (tare, %d samples): %.4g N (1 sigma)%s\n", r.force_noise_samples,
                 r.force_noise_N,
                 r.estimator ? ": the predictor's estimator on (estimator_bandwidth_hz 30, target_frequency_hz 40)"
-                            : r.estimator_configured_hz > 0.0 ? ": the configuration's estimator kept" : "");
+                : r.estimator_refused
+                    ? ": the predictor's estimator called for, but not written: its 30 Hz needs a loop rate above 150 Hz"
+                : r.estimator_configured_hz > 0.0 ? ": the configuration's estimator kept"
+                : r.force_noise_samples < ident::kEstimatorMinSamples ? " (too few samples to decide on the estimator)"
+                                                                      : "");
+  else
+    std::printf("  F/T force noise at rest: not measured (no tare samples)\n");
   if (!r.lost_motion_measured) return;
   if (r.delay_lag_matched)
     std::printf("  delay matched to the reversal test's steady lag L: %.3f +- %.3f ms (the multisine's fit alone: %.3f ms)\n",
@@ -197,7 +203,8 @@ const char* identifyUsage() {
          "  --estimator auto|on|off   The predictor's noise shaping in the file written:\n"
          "                    compensation.estimator_bandwidth_hz 30 with target_frequency_hz 40.\n"
          "                    auto (default): when the F/T force noise measured at rest during the\n"
-         "                    tare exceeds 0.05 N (1 sigma) and the configuration has no estimator.\n"
+         "                    tare exceeds 0.05 N (1 sigma) and the configuration has no estimator;\n"
+         "                    off writes none (one already configured stays).\n"
          "  --quiet           No progress bar.\n"
          "The excitation is checked against the stroke, workspace, contact gap and the leg velocity,\n"
          "acceleration and jerk limits before the session; one that would leave them is refused (exit 2).\n";

@@ -317,6 +317,8 @@ bool Executive::commandLegs(const model::LegVector& targets) {
 
 void Executive::beginTare() {
   tare_sum_.setZero();
+  tare_force_mean_.setZero();
+  tare_force_m2_.setZero();
   tare_count_ = 0;
   enter(State::kTare);
 }
@@ -475,6 +477,9 @@ void Executive::stepState(const rig::RigInput& in) {
       if (in.streaming && in.sensor.fresh) {
         tare_sum_ += in.sensor.wrench_in_S.asVector();
         ++tare_count_;
+        const model::Vec3 d = in.sensor.wrench_in_S.force_N - tare_force_mean_;
+        tare_force_mean_ += d / static_cast<double>(tare_count_);
+        tare_force_m2_ += d.cwiseProduct(in.sensor.wrench_in_S.force_N - tare_force_mean_);
       }
       if (t_ - state_since_s_ >= cfg_.executive.tare_s - 1e-9 && tare_count_ >= cfg_.executive.tare_min_samples) {
         // No sample asked for (tare_s 0, tare_min_samples 0): no tare, the bias stays as it is.
@@ -484,6 +489,8 @@ void Executive::stepState(const rig::RigInput& in) {
         model_.setBias(bias);
         summary_.bias_in_S = bias;
         summary_.tare_samples = tare_count_;
+        summary_.tare_force_noise_N =
+            tare_count_ >= 2 ? std::sqrt(tare_force_m2_.sum() / (3.0 * static_cast<double>(tare_count_ - 1))) : 0.0;
         event(telemetry::Severity::kInfo, "tare",
               {bias.force_N.x(), bias.force_N.y(), bias.force_N.z(), bias.torque_Nm.x(), bias.torque_Nm.y(),
                bias.torque_Nm.z(), static_cast<double>(tare_count_)},

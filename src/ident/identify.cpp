@@ -17,23 +17,15 @@
 namespace dockhil::ident {
 namespace {
 
-/// Records the targets sent and the lengths reported, from the first running tick on; and the
-/// raw F/T force of the tare's fresh samples (the platform at rest), for the noise.
+/// Records the targets sent and the lengths reported, from the first running tick on.
 class Recorder final : public exec::TelemetrySink {
  public:
-  static constexpr std::size_t kRestCapacity = 1u << 14;
   explicit Recorder(std::size_t capacity) {
     for (auto& v : u_) v.reserve(capacity);
     for (auto& v : y_) v.reserve(capacity);
     running_.reserve(capacity);
-    rest_.reserve(kRestCapacity);
   }
   void onTick(const telemetry::TelemetrySample& r) noexcept override {
-    if (!started_ && telemetry::textView(r.state.name) == "tare" && !r.wrench.stale &&
-        r.wrench.sensor_counter != last_counter_ && rest_.size() < rest_.capacity()) {
-      rest_.push_back(r.wrench.raw_force_N);
-      last_counter_ = r.wrench.sensor_counter;
-    }
     const bool running = telemetry::textView(r.state.name) == "running";
     if (!started_ && !running) return;
     started_ = true;
@@ -47,27 +39,8 @@ class Recorder final : public exec::TelemetrySink {
   void onEvent(const telemetry::TelemetryEvent& /*e*/) noexcept override {}
   std::array<std::vector<double>, 6> u_, y_;
   std::vector<bool> running_;
-  std::vector<std::array<double, 3>> rest_;
-  std::int64_t last_counter_ = -1;
   bool started_ = false;
 };
-
-/// The force noise at rest: per axis the sample standard deviation (the bias and the load at
-/// rest are constant), the rms over the axes.
-void restNoise(const std::vector<std::array<double, 3>>& f, IdentifyResult& res) {
-  res.force_noise_samples = static_cast<int>(f.size());
-  if (f.size() < 2) return;
-  double var = 0.0;
-  for (std::size_t a = 0; a < 3; ++a) {
-    double mean = 0.0;
-    for (const auto& s : f) mean += s[a];
-    mean /= static_cast<double>(f.size());
-    double ss = 0.0;
-    for (const auto& s : f) ss += (s[a] - mean) * (s[a] - mean);
-    var += ss / static_cast<double>(f.size() - 1);
-  }
-  res.force_noise_N = std::sqrt(var / 3.0);
-}
 
 /// Progress for the caller: the fraction of the excitation done.
 class Progress final : public exec::TickObserver {
@@ -213,15 +186,25 @@ IdentifyResult runIdentification(const config::RigConfig& cfg, const model::Stew
                 std::to_string(need) + " the excitation needs";
     return res;
   }
-  restNoise(rec.rest_, res);
+  // The force noise at rest: the executive's own tare samples (every fresh sample of the stream
+  // restarted at connect, as the bias is taken from), RunSummary::tare_force_noise_N.
+  res.force_noise_samples = ex.summary().tare_samples;
+  res.force_noise_N = ex.summary().tare_force_noise_N;
   res.estimator_configured_hz = cfg.compensation.estimator_bandwidth_hz;
+  const bool configured = cfg.compensation.estimator_bandwidth_hz > 0.0;  // kept as it is (an include or --set)
   switch (options.estimator) {
-    case EstimatorChoice::kOn: res.estimator = true; break;
+    case EstimatorChoice::kOn: res.estimator = !configured; break;
     case EstimatorChoice::kOff: res.estimator = false; break;
     case EstimatorChoice::kAuto:
-      res.estimator = res.force_noise_samples >= 2 && res.force_noise_N > kEstimatorNoiseThresholdN &&
-                      !(cfg.compensation.estimator_bandwidth_hz > 0.0);
+      res.estimator = res.force_noise_samples >= kEstimatorMinSamples && res.force_noise_N > kEstimatorNoiseThresholdN &&
+                      !configured;
       break;
+  }
+  // The estimator's bandwidth must lie below a fifth of the loop rate (the loader's range for
+  // compensation.estimator_bandwidth_hz): a file that would not load is not written.
+  if (res.estimator && !(kEstimatorBandwidthHz < 0.2 * cfg.rate_hz)) {
+    res.estimator = false;
+    res.estimator_refused = true;
   }
   const auto& prior = cfg.compensation.platform;  // the compensator's current S(s): a start, never the plant's
   int n_fit = 0, n_res = 0;
@@ -487,6 +470,7 @@ nlohmann::json toJson(const IdentifyResult& r) {
           {"force_noise_N", r.force_noise_N},
           {"force_noise_samples", r.force_noise_samples},
           {"estimator", r.estimator},
+          {"estimator_refused", r.estimator_refused},
           {"excitation",
            {{"peak_offset_m", r.check.peak_offset_m},
             {"peak_velocity_mps", r.check.peak_velocity_mps},

@@ -247,25 +247,34 @@ LimitViolation StewartKinematics::checkPose(const Pose& top_in_base, double max_
   const LimitViolation legs = checkLegs(lengths_m);
   if (!legs.ok()) return legs;
   // cond_2(J) <= ||J||_F ||J^-1||_F: when that bound is already below the limit the SVD is not
-  // needed for the verdict (the margin covers the rounding of the bound itself). With a cache,
-  // 1 / ||J^-1||_F comes from Weyl's inequality first (ConditionCache).
+  // needed for the verdict. With a cache, 1 / ||J^-1||_F comes from Weyl's inequality first
+  // (ConditionCache). Rounding: the elimination's ||J^-1||_F is off by about 0.3 u cond(J)
+  // relative (u the unit roundoff; measured), and the Frobenius norms and the difference by a few u
+  // relative to the bound; the margin allows 64 u per unit of the bound, plus 1e-12.
+  constexpr double kU = std::numeric_limits<double>::epsilon();
+  const auto margin = [](double bound) { return 1.0 + 1e-12 + 64.0 * kU * bound; };
   if (J.allFinite()) {
     const double j_norm = J.norm();
     if (cache != nullptr && cache->sigma_min_lower > 0.0) {
       const double sigma_lower = cache->sigma_min_lower - (J - cache->jacobian).norm();
-      if (sigma_lower > 0.0 && j_norm / sigma_lower * (1.0 + 1e-12) <= max_condition) {
-        ++cache->reuses;
-        return {};
+      if (sigma_lower > 0.0) {
+        const double cached_bound = j_norm / sigma_lower;
+        if (cached_bound * margin(cached_bound) <= max_condition) {
+          ++cache->reuses;
+          return {};
+        }
       }
     }
     const double inv_norm = inverseFrobeniusNorm(J);
+    const double bound = j_norm * inv_norm;
     if (cache != nullptr) {
       ++cache->refreshes;
       cache->jacobian = J;
-      cache->sigma_min_lower = std::isfinite(inv_norm) && inv_norm > 0.0 ? 1.0 / inv_norm : 0.0;
+      // 1 / ||J^-1||_F less the elimination's rounding budget: a lower bound of sigma_min(J).
+      const double budget = 1e-12 + 64.0 * kU * bound;
+      cache->sigma_min_lower = std::isfinite(bound) && inv_norm > 0.0 && budget < 0.5 ? (1.0 - budget) / inv_norm : 0.0;
     }
-    const double bound = j_norm * inv_norm;
-    if (std::isfinite(bound) && bound * (1.0 + 1e-12) <= max_condition) return {};
+    if (std::isfinite(bound) && bound * margin(bound) <= max_condition) return {};
   }
   const double cond = conditionNumber(top_in_base);
   if (!(cond <= max_condition)) return {LimitKind::kSingular, -1, cond, max_condition};

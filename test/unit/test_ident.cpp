@@ -102,8 +102,9 @@ TEST(Identify, RecoversAKnownPlantLegByLeg) {
 }
 
 // The F/T noise measured at rest decides the estimator (EstimatorChoice): a quiet sensor (the
-// reference's 0.02 N) keeps the compensation's raw predictor, --estimator on and off override the
-// measurement, and a configuration that has an estimator keeps its own. The measured sigma
+// reference's 0.02 N, and 0.04 N) keeps the compensation's raw predictor, 0.07 N gets it,
+// --estimator on and off override the measurement, and a configuration that has an estimator
+// keeps its own (under auto and on). The measured sigma
 // against the plant's (read by the test only) and its quantum's q^2/12. Short sessions: one leg,
 // two periods, no reversal test (the noise is measured during the tare, before any motion).
 TEST(Identify, TheForceNoiseAtRestDecidesThePredictorsEstimator) {
@@ -117,7 +118,12 @@ TEST(Identify, TheForceNoiseAtRestDecidesThePredictorsEstimator) {
                                 {{}, EstimatorChoice::kOn, true, 0.0},
                                 {{"sensor.noise_force_N=0.5"}, EstimatorChoice::kOff, false, 0.0},
                                 {{"sensor.noise_force_N=0.5", "compensation.estimator_bandwidth_hz=20"},
-                                 EstimatorChoice::kAuto, false, 20.0}};
+                                 EstimatorChoice::kAuto, false, 20.0},
+                                {{"sensor.noise_force_N=0.5", "compensation.estimator_bandwidth_hz=20"},
+                                 EstimatorChoice::kOn, false, 20.0},
+                                // Either side of the 0.05 N threshold.
+                                {{"sensor.noise_force_N=0.04"}, EstimatorChoice::kAuto, false, 0.0},
+                                {{"sensor.noise_force_N=0.07"}, EstimatorChoice::kAuto, true, 0.0}};
   const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_ident";
   std::filesystem::create_directories(dir);
   int k = 0;
@@ -133,6 +139,7 @@ TEST(Identify, TheForceNoiseAtRestDecidesThePredictorsEstimator) {
     const auto& sensor = r.cfg.plant.sensor;
     const double sigma = std::hypot(sensor.noise_force_N, sensor.quantum_force_N / std::sqrt(12.0));
     EXPECT_NEAR(res.force_noise_N / sigma, 1.0, 0.15) << k << ": " << res.force_noise_N;
+    EXPECT_GE(res.force_noise_samples, kEstimatorMinSamples) << k;
     EXPECT_EQ(res.estimator, cs.written) << k;
     const std::string path = (dir / ("identified_noise_" + std::to_string(k) + ".yaml")).string();
     const std::string yaml = compensationYaml(res, kRef);

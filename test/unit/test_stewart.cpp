@@ -778,6 +778,46 @@ TEST(StewartKinematics, TheCachedConditionBoundGivesTheExactVerdict) {
   EXPECT_GT(cache.reuses, 0u);
 }
 
+/// A cache planted where Weyl's inequality is tight: J_r = J + delta u6 v6^T with delta = s5 - s6
+/// (J's SVD), so sigma_min(J_r) = s5 exactly and sigma_min(J) = s5 - ||J - J_r|| = s6. The bound
+/// then proves nothing below cond(J): at a limit just below it the pose must be refused. A bound
+/// that counted the drift only in part (e.g. half of ||J - J_r||) would pass these poses.
+TEST(StewartKinematics, ACacheWhereWeylIsTightNeverPassesAPoseAboveTheLimit) {
+  // Poses approaching the Fichter singularity (yaw towards 90 deg, unlimited stroke), where the
+  // smallest singular value falls away from the others: there s5 >> s6 and the case bites.
+  StewartGeometry wide = referenceGeometry();
+  for (LegGeometry& leg : wide.legs) {
+    leg.min_length_m = 0.0;
+    leg.max_length_m = 100.0;
+  }
+  const StewartKinematics k(wide);
+  std::mt19937 rng(79);
+  std::uniform_real_distribution<double> yaw_deg(60.0, 89.9), height(0.9, 1.4), small(-0.02, 0.02);
+  int discriminating = 0;
+  for (int i = 0; i < 500; ++i) {
+    const Pose pose = makePose(Vec3(small(rng), small(rng), height(rng)),
+                               Vec3(small(rng), small(rng), yaw_deg(rng) * kDeg), Pose::identity());
+    const Mat6 J = k.jacobian(pose);
+    const Eigen::JacobiSVD<Mat6> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const auto& sv = svd.singularValues();  // descending
+    const double s1 = sv(0), s5 = sv(4), s6 = sv(5);
+    const double delta = s5 - s6;
+    ConditionCache cache;
+    cache.jacobian = J + delta * svd.matrixU().col(5) * svd.matrixV().col(5).transpose();
+    cache.sigma_min_lower = s5 * (1.0 - 1e-13);  // a lower bound of sigma_min(J_r) = s5
+    const double cond = s1 / s6;
+    const double limit = 0.99 * cond;
+    // Half the drift would prove ||J||_F / ((s5 + s6) / 2) <= limit for this pose.
+    if (J.norm() / (0.5 * (s5 + s6)) < limit) ++discriminating;
+    LegVector legs;
+    const LimitViolation v = k.checkPose(pose, limit, legs, cache);
+    ASSERT_EQ(v.kind, LimitKind::kSingular) << "pose " << i << ": cond " << cond << " limit " << limit;
+    EXPECT_NEAR(v.value, cond, 1e-9 * cond);
+    EXPECT_EQ(cache.reuses, 0u);
+  }
+  EXPECT_GE(discriminating, 50);  // the case has teeth
+}
+
 /// First violation by the independent reference, in the documented order (leg index order;
 /// min length before max length).
 LimitViolation refFirstViolation(const LegVector& l) {

@@ -146,7 +146,7 @@ session_start() {
     shift
   fi
   dargs=("$@")
-  mkdir -p "$tmp/$name.state"
+  rm -rf "$tmp/$name.state" && mkdir -p "$tmp/$name.state"
   "$VRIG" --config "$CFG" --quiet --idle-exit 20 --report "$tmp/$name.vrig.json" "${vargs[@]}" >"$tmp/$name.vrig.out" 2>&1 &
   svpid=$!
   pids+=($svpid)
@@ -165,13 +165,17 @@ session_end() {
 }
 send() { "$DOCKHIL" command "$@" --key "$tmp/key" --rig-id virtual-rig --counter-file "$tmp/sender.counter" --url "$URL"; }
 # The reference: the same session, nothing happening to it.
+ref_done=0
 case_ref() {
+ref_done=1
+rm -f "$tmp/ref.json"
 session_start ref "${RUN[@]}" --set 'executive.telemetry.url=""'
 session_end
 [ "$src" -eq 0 ] && ok "reference session: exit 0" || { bad "reference session: exit $src"; cat "$tmp/ref.out"; }
 }
-# need_ref: the reference, once (clock and flood compare against it; FAULTS_E2E_CASES may omit ref).
-need_ref() { [ -s "$tmp/ref.json" ] || case_ref; }
+# need_ref: this invocation's reference, once (clock and flood compare against it;
+# FAULTS_E2E_CASES may omit ref). A kept $tmp (DAEMON_E2E_DIR) never supplies an old one.
+need_ref() { [ "$ref_done" -eq 1 ] || case_ref; }
 
 # ---- 2. wall-clock steps ---------------------------------------------------------------------
 # The three commands, each after a clock step, must reach the daemon while it runs (RUN).
@@ -244,6 +248,7 @@ fi
 # valid tare is ignored then, and would re-tare before); a flood of refused commands alone may
 # begin as soon as the daemon is up (every tick counts what its listener refused, in any state).
 flood() {
+  rm -f "$tmp/$1.go" "$tmp/$1.flood.json"
   "$PY" test/vcan/command_flood.py --types "$TYPES" --key "$tmp/key" --rig-id virtual-rig --url "$URL" \
     --count "${FLOOD_COUNT:-20000}" --while-pid "$sdpid" --go-file "$tmp/$1.go" --out "$tmp/$1.flood.json" "${@:3}" \
     >"$tmp/$1.flood.out" 2>&1 &
@@ -301,7 +306,7 @@ case_flood_fault() {
 session_start flood_fault --fault drive-emcy@1.5:3 -- --log "$tmp/flood_fault.lcmlog" --exit-on-fault
 flood flood_fault "connect -> home"
 session_end
-check_flood flood_fault "connect -> home"
+check_flood flood_fault
 if [ "$src" -eq 4 ] && "$PY" - "$tmp/flood_fault.json" "$tmp/flood_fault.flood.json" "$tmp/flood_fault.lcmlog" "$TYPES" <<'EOF'
 import json, struct, sys
 s, fl = (json.load(open(p)) for p in sys.argv[1:3])
@@ -315,15 +320,19 @@ while i + 28 <= len(data):
         events.append(event_t.decode(data[i + 28 + cl:i + 28 + cl + dl]))
     i += 28 + cl + dl
 faults = [e for e in events if e.severity == 2 and e.code == s["fault"]["cause"]]  # state events: code "state"
+# The flood must be under way when the drive faults: a command_rejected event (the first comes
+# at the first refused command) before the fault event, in the executive's own time.
+rej = [e.t_s for e in events if e.code == "command_rejected"]
+before = bool(faults) and bool(rej) and min(rej) < faults[0].t_s
 print(f"  state {s['final_state']}, cause {s['fault']['cause']}; {fl['sent']} forged/malformed sent, "
       f"{s['commands']['rejected']} rejected; fault events in the complete log: {[e.text for e in faults]}; "
-      f"{s['telemetry']['events_dropped']} events dropped")
+      f"first refusal at t = {min(rej) if rej else float('nan'):.3f} s; {s['telemetry']['events_dropped']} events dropped")
 ok = (s["final_state"] == "fault" and s["fault"]["cause"] == "drive" and len(faults) == 1 and
-      fl["sent"] > 0 and s["commands"]["rejected"] > 0 and s["telemetry"]["events_dropped"] == 0)
+      fl["sent"] > 0 and s["commands"]["rejected"] > 0 and before and s["telemetry"]["events_dropped"] == 0)
 sys.exit(0 if ok else 1)
 EOF
 then
-  ok "flood with a drive fault: the fault event is in the complete log, no event dropped"
+  ok "flood with a drive fault: refusals before the fault, the fault event is in the complete log, no event dropped"
 else
   bad "flood with a drive fault (exit $src, expected 4):"; tail -20 "$tmp/flood_fault.out"
 fi

@@ -108,6 +108,9 @@ struct RunSummary {
   double injected_energy_J = 0.0, absorbed_energy_J = 0.0;
   model::Wrench bias_in_S;
   int tare_samples = 0;
+  /// The F/T force noise over the same tare samples (the platform at rest): per axis of S the
+  /// sample standard deviation, their rms over the three axes, N. 0 with fewer than 2 samples.
+  double tare_force_noise_N = 0.0;
   std::uint64_t sensor_samples = 0, sensor_malformed = 0, sensor_missed = 0;
   std::uint64_t sensor_device_errors = 0;    ///< critical reports of the F/T device (samples refused)
   std::uint64_t sensor_device_warnings = 0;  ///< samples the F/T device flagged with a warning
@@ -252,6 +255,8 @@ class Executive {
   model::RelativeState relative_;
   // Tare.
   model::Vec6 tare_sum_ = model::Vec6::Zero();
+  model::Vec3 tare_force_mean_ = model::Vec3::Zero();  ///< Welford's running mean and M2 of the tare's force
+  model::Vec3 tare_force_m2_ = model::Vec3::Zero();
   int tare_count_ = 0;
   // Mailboxes.
   std::atomic<std::uint32_t> commands_{0};

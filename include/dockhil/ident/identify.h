@@ -31,8 +31,10 @@
 namespace dockhil::ident {
 
 /// Whether the written compensation gets the predictor's noise shaping (docs/identification.md,
-/// "Sensor noise"): kAuto when the force noise measured at rest exceeds kEstimatorNoiseThresholdN
-/// and the configuration has no estimator yet; kOn always; kOff never.
+/// "Sensor noise"): kAuto when the force noise measured at rest (at least kEstimatorMinSamples
+/// samples) exceeds kEstimatorNoiseThresholdN; kOn always; kOff never. A configuration that has
+/// an estimator already keeps it (kAuto and kOn write none); a loop rate of 150 Hz or less gets
+/// none (the bandwidth must lie below a fifth of it).
 enum class EstimatorChoice { kAuto, kOn, kOff };
 
 /// 1-sigma F/T force noise above which kAuto writes the estimator: the raw third-order predictor
@@ -40,6 +42,9 @@ enum class EstimatorChoice { kAuto, kOn, kOff };
 /// beyond about 0.05 N that trips the reference's leg limits (docs/validation.md "Noise"; the
 /// realistic preset's 40 m/s^2 trip from 0.1 N).
 inline constexpr double kEstimatorNoiseThresholdN = 0.05;
+/// Fewest tare samples kAuto decides on (the standard deviation of 50 samples is within ±20 %
+/// of σ at 95 %); with fewer the noise counts as not measured and kAuto writes nothing.
+inline constexpr int kEstimatorMinSamples = 50;
 /// What is written then: the estimator and T(s) pairing measured to keep 1 N inside the
 /// reference leg limits (compensation.estimator_bandwidth_hz, compensation.target_frequency_hz).
 inline constexpr double kEstimatorBandwidthHz = 30.0;
@@ -88,15 +93,18 @@ struct IdentifyResult {
   bool delay_lag_matched = false;
   double delay_multisine_s = 0.0;
   /// The F/T force noise at rest: the sample standard deviation of the raw force over the tare's
-  /// fresh samples (the platform holds still), the rms over the three axes, N; and how many
-  /// samples per axis (0: the session had no tare, nothing measured).
+  /// samples (exec::RunSummary::tare_force_noise_N: the samples the bias is taken from, the
+  /// platform holding still), the rms over the three axes, N; and how many samples per axis
+  /// (0: the session had no tare, nothing measured).
   double force_noise_N = 0.0;
   int force_noise_samples = 0;
   /// The compensation written gets compensation.estimator_bandwidth_hz = kEstimatorBandwidthHz
   /// and target_frequency_hz = kEstimatorTargetFrequencyHz (options.estimator, the noise above).
   bool estimator = false;
-  /// The configuration identified already had an estimator (kAuto leaves it as it is).
+  /// The configuration identified already had an estimator (kept as it is).
   double estimator_configured_hz = 0.0;
+  /// The estimator was called for but the loop rate is too low for its bandwidth (none written).
+  bool estimator_refused = false;
 };
 
 /// The check runIdentification() makes before its session, without a rig (a program refuses an

@@ -87,7 +87,6 @@ struct FkResult {
   bool converged = false;
 };
 
-/// Inverse and forward kinematics. All methods are const, allocation-free and real-time safe.
 /// What checkPose() may reuse along a trajectory: a Jacobian J_r checked earlier and a lower
 /// bound s_r <= sigma_min(J_r) (1 / ||J_r^-1||_F). Weyl's inequality for singular values gives
 /// sigma_min(J) >= s_r - ||J - J_r||_2 >= s_r - ||J - J_r||_F for any J, so
@@ -95,11 +94,12 @@ struct FkResult {
 /// inverting its Jacobian. checkPose() sets and refreshes it itself; a default one is empty.
 struct ConditionCache {
   Mat6 jacobian = Mat6::Zero();   ///< J_r
-  double sigma_min_lower = 0.0;   ///< s_r, 1 / ||J_r^-1||_F; 0 = nothing cached
+  double sigma_min_lower = 0.0;   ///< s_r: 1 / ||J_r^-1||_F less its rounding budget; 0 = nothing cached
   std::uint64_t reuses = 0;       ///< verdicts proved from the cache (figures and tests)
   std::uint64_t refreshes = 0;    ///< inversions that (re)filled it
 };
 
+/// Inverse and forward kinematics. All methods are const, allocation-free and real-time safe.
 class StewartKinematics {
  public:
   explicit StewartKinematics(StewartGeometry geometry);
