@@ -403,6 +403,10 @@ bool Executive::acceptTopCommand(const model::Pose& top_in_base, const char* who
 }
 
 void Executive::stepState(const rig::RigInput& in) {
+  // The state (and stop phase) this tick's command comes from: read before any transition this
+  // work makes (the connect's recursion into home overwrites it with home's).
+  command_state_ = state_;
+  command_phase_ = stop_phase_;
   switch (state_) {
     case State::kConnect:
       if (in.drives == rig::DrivePhase::kOperational && in.leg_actual_m.allFinite()) {
@@ -592,6 +596,8 @@ void Executive::tick(const TickStamp& stamp) {
     activated_ = true;
   }
   handleCommands();
+  command_state_ = state_;  // no state work this tick (a fault): the state it ends in
+  command_phase_ = stop_phase_;
   if (in.sensor_warning.seq != sensor_warning_seq_) {
     // A new warning the F/T device reported about itself: published once, the run goes on.
     sensor_warning_seq_ = in.sensor_warning.seq;
@@ -611,7 +617,10 @@ void Executive::tick(const TickStamp& stamp) {
       }
     }
     if (!safety_.faulted()) stepState(in);
-    if (safety_.faulted()) latch();
+    if (safety_.faulted()) {
+      latch();
+      command_state_ = State::kFault;  // the tick's targets were refused: no command went out
+    }
   }
   // Outside a run (or in a trajectory run) the processed wrench is the reading moved to A with the
   // current bias.
@@ -648,8 +657,10 @@ void Executive::fillRecord(const rig::RigInput& in) {
   telemetry::copyText(r.state.fault_cause, safety_.faulted() ? safety_.fault().text : "");
   r.state.armed = state_ == State::kArmed || state_ == State::kRunning;
   r.state.run_time_s = t_;
-  // Spacecraft (the dynamics' state; held outside a run).
-  if (state_ == State::kRunning) {
+  // Spacecraft (the dynamics' state; held outside a run): a tick whose command the run made,
+  // also the one whose run ended after the command.
+  const bool run_command = command_state_ == State::kRunning;
+  if (run_command) {
     const auto& dyn = model_.dynamics();
     r.spacecraft.t_s = dyn.time();
     putBody(r.spacecraft.active, dyn.active());
@@ -671,7 +682,7 @@ void Executive::fillRecord(const rig::RigInput& in) {
   r.wrench.saturated = s.saturated;
   // Platform: the top pose from the dynamics before compensation, and what is commanded.
   putPose(r.platform.cmd_position_m, r.platform.cmd_quat_wxyz,
-          state_ == State::kRunning ? top_uncompensated_ : last_top_cmd_);
+          run_command ? top_uncompensated_ : last_top_cmd_);
   putPose(r.platform.comp_position_m, r.platform.comp_quat_wxyz, last_top_cmd_);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int i = 0; i < model::kNumLegs; ++i) {

@@ -110,6 +110,7 @@ class ScenarioSink final : public exec::TelemetrySink {
       ser.stop_phase.reserve(n_stop);
       ser.stop_wrench.reserve(n_stop);
       ser.stop_leg_target_m.reserve(n_stop);
+      ser.stop_cmd_top_in_base.reserve(n_stop);
       if (truth_ != nullptr) {
         ser.stop_true_force_N.reserve(n_stop);
         ser.stop_gap_m.reserve(n_stop);
@@ -118,11 +119,18 @@ class ScenarioSink final : public exec::TelemetrySink {
     }
   }
   void onTick(const telemetry::TelemetrySample& s) noexcept override {
-    if (telemetry::textView(s.state.name) == "stopping" && t0_ >= 0.0) {
+    // A tick belongs to the run or to the stop by the state its command came from (the record's
+    // state is the one the tick ended in: the run's last command ends a tick in stopping when the
+    // run ends after it).
+    const bool running = ex_ != nullptr ? ex_->commandState() == exec::State::kRunning
+                                        : telemetry::textView(s.state.name) == "running";
+    const bool stopping = ex_ != nullptr ? ex_->commandState() == exec::State::kStopping
+                                         : telemetry::textView(s.state.name) == "stopping";
+    if (stopping && t0_ >= 0.0) {
       onStopTick(s);
       return;
     }
-    if (telemetry::textView(s.state.name) != "running") return;
+    if (!running) return;
     if (t0_ < 0.0) t0_ = s.t_s;
     const double t = s.t_s - t0_;
     const Vec3 f(s.wrench.force_N[0], s.wrench.force_N[1], s.wrench.force_N[2]);
@@ -182,6 +190,7 @@ class ScenarioSink final : public exec::TelemetrySink {
     ser.leg_m.push_back(legs);
     for (std::size_t i = 0; i < 6; ++i) legs[i] = s.platform.leg_target_m[i];
     ser.leg_target_m.push_back(legs);
+    ser.cmd_top_in_base.push_back(commandedTop(s));
     if (truth_ != nullptr) {
       const Vec3 tf = truth_->trueWrenchOnActive().force_N;
       ser.true_force_N.push_back({tf.x(), tf.y(), tf.z()});
@@ -195,7 +204,9 @@ class ScenarioSink final : public exec::TelemetrySink {
   void onStopTick(const telemetry::TelemetrySample& s) noexcept {
     const Vec3 f(s.wrench.force_N[0], s.wrench.force_N[1], s.wrench.force_N[2]);
     const Vec3 tau_A(s.wrench.torque_Nm[0], s.wrench.torque_Nm[1], s.wrench.torque_Nm[2]);
-    const exec::StopPhase phase = ex_ != nullptr ? ex_->stopPhase() : exec::StopPhase::kHome;
+    // The phase this tick's command came from (stopPhase() is already the next one on the last
+    // tick of a phase).
+    const exec::StopPhase phase = ex_ != nullptr ? ex_->commandPhase() : exec::StopPhase::kHome;
     peak(kStopForce, f.norm());
     peak(kStopTorque, tau_A.norm());
     if (phase == exec::StopPhase::kHome) peak(kHomeForce, f.norm());
@@ -218,6 +229,7 @@ class ScenarioSink final : public exec::TelemetrySink {
     std::array<double, 6> legs{};
     for (std::size_t i = 0; i < 6; ++i) legs[i] = s.platform.leg_target_m[i];
     ser.stop_leg_target_m.push_back(legs);
+    ser.stop_cmd_top_in_base.push_back(commandedTop(s));
     if (truth_ != nullptr) {
       const Vec3 tf = truth_->trueWrenchOnActive().force_N;
       ser.stop_true_force_N.push_back({tf.x(), tf.y(), tf.z()});
@@ -226,6 +238,12 @@ class ScenarioSink final : public exec::TelemetrySink {
       ser.stop_true_P_in_A.push_back({P.position_m.x(), P.position_m.y(), P.position_m.z(), P.orientation.w(),
                                       P.orientation.x(), P.orientation.y(), P.orientation.z()});
     }
+  }
+  // The record's commanded top (after compensation): x y z, quaternion w x y z.
+  static std::array<double, 7> commandedTop(const telemetry::TelemetrySample& s) {
+    const auto& p = s.platform.comp_position_m;
+    const auto& q = s.platform.comp_quat_wxyz;
+    return {p[0], p[1], p[2], q[0], q[1], q[2], q[3]};
   }
   void onEvent(const telemetry::TelemetryEvent& /*e*/) noexcept override {}
   void attach(exec::Executive* ex) { ex_ = ex; }
@@ -562,12 +580,14 @@ nlohmann::json toJsonValue(const ScenarioResult& r, bool with_series) {
                    {"relative_twist", s.relative_twist},
                    {"leg_m", s.leg_m},
                    {"leg_target_m", s.leg_target_m},
+                   {"cmd_top_in_base", s.cmd_top_in_base},
                    {"gap_m", s.gap_m},
                    {"latch_force_N", s.latch_force_N},
                    {"stop", {{"t_s", s.stop_t_s},
                              {"phase", s.stop_phase},
                              {"wrench_in_A", s.stop_wrench},
                              {"leg_target_m", s.stop_leg_target_m},
+                             {"cmd_top_in_base", s.stop_cmd_top_in_base},
                              {"true_force_N", s.stop_true_force_N},
                              {"gap_m", s.stop_gap_m},
                              {"true_P_in_A", s.stop_true_P_in_A},

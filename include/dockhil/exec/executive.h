@@ -149,8 +149,18 @@ class Executive {
   void linkLost(const char* why);
 
   [[nodiscard]] State state() const { return state_; }
-  /// The stop's phase (meaningful in State::kStopping).
+  /// The stop's phase (meaningful in State::kStopping): the phase the next command comes from
+  /// (a phase that ended this tick has already handed over to the next one).
   [[nodiscard]] StopPhase stopPhase() const { return stop_phase_; }
+  /// The state whose work made this tick's command (the leg targets written this tick): state()
+  /// is the state after the tick, which differs on the tick of a transition (e.g. the run's last
+  /// command, when the run ends after it, is a running command in a tick that ends stopping);
+  /// State::kFault in a tick that latched a fault (its targets were refused).
+  [[nodiscard]] State commandState() const { return command_state_; }
+  /// The stop phase whose move made this tick's command (meaningful when commandState() is
+  /// State::kStopping): the brake's last command (its rest pose) is the brake's, even though the
+  /// centring (or separation) takes over from the next tick on. What a record of the tick labels.
+  [[nodiscard]] StopPhase commandPhase() const { return command_phase_; }
   [[nodiscard]] bool finished() const;
   [[nodiscard]] const Fault& fault() const { return safety_.fault(); }
   /// The safety monitor (its limits, the interference check's smallest clearance).
@@ -247,6 +257,8 @@ class Executive {
   bool auto_spent_ = false;  ///< auto arm/start apply to the first run only
   Move move_;
   StopPhase stop_phase_ = StopPhase::kHome;
+  State command_state_ = State::kConnect;         ///< commandState()
+  StopPhase command_phase_ = StopPhase::kHome;    ///< commandPhase()
   // Processed wrench and relative state of the current tick.
   model::Wrench wrench_in_A_;
   model::RelativeState relative_;

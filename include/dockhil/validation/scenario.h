@@ -80,15 +80,20 @@ struct ScenarioSeries {
   std::vector<std::array<double, 6>> relative_twist;   ///< P in A: v (m/s), w (rad/s)
   std::vector<std::array<double, 6>> leg_m;            ///< measured leg lengths
   std::vector<std::array<double, 6>> leg_target_m;     ///< leg targets sent to the drives
+  /// The commanded top in the base frame (after compensation), x y z (m), quaternion w x y z.
+  std::vector<std::array<double, 7>> cmd_top_in_base;
   std::vector<double> gap_m;                           ///< plant truth: gap while apart (in process only)
   std::vector<double> latch_force_N;                   ///< plant truth: |F| of the capture latch (in process only)
   // The executive's stop after the run (its brake, separation and return home), every tick.
   std::vector<double> stop_t_s;                        ///< same clock as t_s
-  std::vector<int> stop_phase;                         ///< exec::StopPhase: 0 home, 1 brake, 2 separate, 3 centre
+  /// exec::StopPhase the tick's command came from (Executive::commandPhase()): 0 home, 1 brake,
+  /// 2 separate, 3 centre.
+  std::vector<int> stop_phase;
   std::vector<std::array<double, 6>> stop_wrench;      ///< measured, A, about A's origin
   std::vector<std::array<double, 3>> stop_true_force_N;  ///< plant truth (in process only)
   std::vector<double> stop_gap_m;                      ///< plant truth: gap (0 in contact; in process only)
   std::vector<std::array<double, 6>> stop_leg_target_m; ///< leg targets sent to the drives
+  std::vector<std::array<double, 7>> stop_cmd_top_in_base;  ///< the commanded top, as cmd_top_in_base
   std::vector<std::array<double, 7>> stop_true_P_in_A; ///< plant truth: P in A, x y z (m), quaternion w x y z
   /// The stop lasted longer than the stop series' reserved 60 s: its later ticks are not in the
   /// series (the tick never allocates); the JSON says so ("stop": {"truncated": true}).
@@ -103,6 +108,7 @@ struct ScenarioSeries {
     if (legs) {
       leg_m.reserve(n);
       leg_target_m.reserve(n);
+      cmd_top_in_base.reserve(n);
     }
     if (truth) {
       true_force_N.reserve(n);
