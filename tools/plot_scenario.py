@@ -1,8 +1,12 @@
 #!/usr/bin/python3
-"""Plots of `dockhil scenario run --json`: for each scenario in the file, one PNG with the measured
-contact force components in A (and the plant's true force when recorded), the relative pose of P
-in A (position and attitude), and the platform legs (measured lengths and targets, as deviations
-from their first value), headless (matplotlib's Agg backend).
+"""Plots of `dockhil scenario run --json`: for each scenario in the file, one PNG with the contact
+force components in A, the relative pose of P in A (position and attitude), and the platform legs
+(measured lengths and targets, as deviations from their first value), headless (matplotlib's Agg
+backend). The series are labelled by what the result's "backend" says made them: a HIL run
+(inprocess, or the CAN rig: "rig") has the F/T sensor's measured wrench (and in process the
+plant's true force) and measured legs; the rig-less multibody reference ("multibody") has no
+sensor, no platform and no legs: its force is the contact force acting on the bodies, the
+largest of each period's sub-steps ("contact force (multibody reference)"), never "measured".
 
 Usage: tools/plot_scenario.py SCENARIOS.json OUT_DIR
 Writes OUT_DIR/<scenario id>.png and prints each path. The JSON is what `dockhil scenario run
@@ -17,8 +21,20 @@ import numpy as np
 from plot_common import plt, read_json_arg
 
 
+def series_labels(r):
+    """The legend labels of the force panel, by the backend that made the result: a dict with
+    "component" (a format taking the component's name), "norm", and "truth" (None when the plant's
+    true force is not a separate series: the multibody reference's force is the truth itself)."""
+    if r.get("backend") == "multibody":
+        return {"component": "{} contact force (multibody reference)", "norm": "|F| contact force (multibody reference)",
+                "truth": None}
+    return {"component": "{} measured (A)", "norm": "|F| measured", "truth": "|F| plant truth"}
+
+
 def plot_one(r, out_dir):
+    """One scenario's PNG in out_dir; returns its path."""
     s = r["series"]
+    lab = series_labels(r)
     t = np.array(s["t_s"])
     w = np.array(s["wrench_in_A"])
     pose = np.array(s["relative_pose"])
@@ -26,11 +42,11 @@ def plot_one(r, out_dir):
     targets = np.array(s["leg_target_m"])
     fig, (ax_f, ax_p, ax_a, ax_l) = plt.subplots(4, 1, sharex=True, figsize=(9, 11))
     for k, name in enumerate(("Fx", "Fy", "Fz")):
-        ax_f.plot(t, w[:, k], lw=1, label=f"{name} measured (A)")
+        ax_f.plot(t, w[:, k], lw=1, label=lab["component"].format(name))
     true_f = np.array(s.get("true_force_N") or [])
-    if true_f.size:
-        ax_f.plot(t, np.linalg.norm(true_f, axis=1), "k:", lw=1, label="|F| plant truth")
-    ax_f.plot(t, np.linalg.norm(w[:, :3], axis=1), "k-", lw=0.8, label="|F| measured")
+    if true_f.size and lab["truth"] is not None:
+        ax_f.plot(t, np.linalg.norm(true_f, axis=1), "k:", lw=1, label=lab["truth"])
+    ax_f.plot(t, np.linalg.norm(w[:, :3], axis=1), "k-", lw=0.8, label=lab["norm"])
     ax_f.set_ylabel("force (N)")
     ax_f.legend(fontsize=7, ncol=3)
     for k, name in enumerate(("x", "y", "z")):
@@ -49,7 +65,7 @@ def plot_one(r, out_dir):
         c = colours[i % len(colours)]
         ax_l.plot(t, 1e3 * (legs[:, i] - legs[0, i]), "-", color=c, lw=1, label=f"leg {i + 1}")
         ax_l.plot(t, 1e3 * (targets[:, i] - legs[0, i]), ":", color=c, lw=1)
-    ax_l.set_ylabel("leg - start (mm)\n(dotted: target)")
+    ax_l.set_ylabel("leg - start (mm)\n(solid: measured, dotted: target)" if legs.shape[1] else "legs")
     ax_l.set_xlabel("time from the start of the run (s)")
     if legs.shape[1]:
         ax_l.legend(fontsize=7, ncol=6)

@@ -106,3 +106,11 @@ add_test(NAME campaign_dask
          COMMAND ${DOCKHIL_VENV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_campaign.py $<TARGET_FILE:dockhil> ${PROJECT_SOURCE_DIR} --dask
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(campaign_dask PROPERTIES LABELS "integration;campaign;dask" TIMEOUT 120)
+
+# tools/plot_scenario.py's legend labels by the JSON's backend (test_plot_scenario.py): a HIL run
+# (in process) says "measured", the rig-less multibody reference "contact force (multibody
+# reference)" and never "measured" (one seed-001 run of each, about 3 s).
+add_test(NAME plot_scenario_labels
+         COMMAND ${DOCKHIL_VENV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_plot_scenario.py $<TARGET_FILE:dockhil> ${PROJECT_SOURCE_DIR}
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(plot_scenario_labels PROPERTIES LABELS "integration" TIMEOUT 60)
