@@ -93,6 +93,7 @@ Executive::Executive(const config::RigConfig& cfg, const model::StewartKinematic
   run_in_s_ = model_.compensator().predictionHorizon() + safety_.differenceSpan();  // 3 periods at 1 kHz
   last_top_cmd_ = start_pose_;
   prev_top_cmd_ = start_pose_;
+  prev2_top_cmd_ = start_pose_;
   top_uncompensated_ = start_pose_;
   safety_.setEnergyStop(options.energy_stop);
   summary_.visited[static_cast<int>(State::kConnect)] = true;
@@ -181,8 +182,13 @@ void Executive::startStop(bool before_this_tick) {
   const bool separate =
       cfg_.executive.motion.separation_m > 0.0 && state_ == State::kRunning && options_.trajectory == nullptr;
   if (separate) {
+    // The command's rate, and its acceleration and angular acceleration (backward differences
+    // of the last three commands): the brake continues both, no step in the legs' acceleration.
     const model::Vec3 w0 = model::rotationVector(last_top_cmd_.orientation * prev_top_cmd_.orientation.conjugate()) / period_s_;
-    startBrake(last_top_cmd_, v0, w0);
+    const model::Vec3 v_prev = (prev_top_cmd_.position_m - prev2_top_cmd_.position_m) / period_s_;
+    const model::Vec3 w_prev =
+        model::rotationVector(prev_top_cmd_.orientation * prev2_top_cmd_.orientation.conjugate()) / period_s_;
+    startBrake(last_top_cmd_, v0, w0, (v0 - v_prev) / period_s_, (w0 - w_prev) / period_s_);
     stop_phase_ = StopPhase::kBrake;
   } else {
     startMove(last_top_cmd_, home_pose_, moving ? v0 : model::Vec3::Zero());
@@ -202,20 +208,36 @@ void Executive::startStop(bool before_this_tick) {
   enter(State::kStopping);
 }
 
-void Executive::startBrake(const model::Pose& from, const model::Vec3& v0, const model::Vec3& w0) {
+void Executive::startBrake(const model::Pose& from, const model::Vec3& v0, const model::Vec3& w0, const model::Vec3& a0,
+                           const model::Vec3& alpha0) {
   const auto& lim = cfg_.executive.safety;
-  // The fastest point of the top plate (an anchor at radius r) moves at most |v0| + |w0| r; a leg's
-  // length changes no faster than its anchor, and accelerates no faster than it plus v^2 / L
-  // (small at these speeds: half the limits are used).
+  // The fastest point of the top plate (an anchor at radius r) moves at most |v0| + |w0| r and
+  // accelerates at most |a0| + |alpha0| r; a leg's length changes no faster than its anchor, and
+  // accelerates no faster than it plus v^2 / L (small at these speeds: half the limits are used).
   double r = 0.0;
   for (const auto& leg : kin_.geometry().legs) r = std::max(r, leg.top_anchor_m.norm());
   const double v = v0.norm() + w0.norm() * r;
-  const double T = std::max({2.0 * period_s_, 1.5 * v / (0.5 * lim.leg_accel_mps2), std::sqrt(6.0 * v / (0.5 * lim.leg_jerk_mps3))});
+  const double a = a0.norm() + alpha0.norm() * r;
+  // Velocity v0 h00(tau) + a0 T h10(tau) (cubic Hermite, to rest with zero acceleration):
+  // acceleration [-6 v0 tau (1 - tau) + a0 (1 - tau)(1 - 3 tau)] / T, at most (1 - tau)(a + k tau)
+  // with k = 6 v / T, whose peak (k + a)^2 / 4k (k > a; else a at tau = 0) stays within
+  // m = max(half the limit, a) for k <= 2m - a + 2 sqrt(m (m - a)); jerk
+  // [v0 (12 tau - 6) + a0 T (6 tau - 4)] / T^2, at most (6 v + 4 a T) / T^2 (at tau = 0), within
+  // half the limit for T >= (4 a + sqrt(16 a^2 + 12 J v)) / J. Without an acceleration (a = 0):
+  // 1.5 v / T and 6 v / T^2, the brake from rest acceleration.
+  const double m = std::max(0.5 * lim.leg_accel_mps2, a);
+  const double k_max = 2.0 * m - a + 2.0 * std::sqrt(m * (m - a));
+  const double J = lim.leg_jerk_mps3;
+  const double T = std::max({2.0 * period_s_, k_max > 0.0 ? 6.0 * v / k_max : 0.0,
+                             (4.0 * a + std::sqrt(16.0 * a * a + 12.0 * J * v)) / J});
+  // At rest at from + T (v0 / 2 + a0 T / 12) (the attitude turned by T (w0 / 2 + alpha0 T / 12)).
   model::Pose to;
-  to.position_m = from.position_m + (0.5 * T) * v0;
-  to.orientation = (model::quatFromRotationVector((0.5 * T) * w0) * from.orientation).normalized();
+  to.position_m = from.position_m + T * (0.5 * v0 + (T / 12.0) * a0);
+  to.orientation = (model::quatFromRotationVector(T * (0.5 * w0 + (T / 12.0) * alpha0)) * from.orientation).normalized();
   startMove(from, to, v0);
   move_.w0 = w0;
+  move_.a0 = a0;
+  move_.alpha0 = alpha0;
   move_.duration = T;
 }
 
@@ -263,6 +285,8 @@ void Executive::startMove(const model::Pose& from, const model::Pose& to, const 
   move_.to = to;
   move_.v0 = v0;
   move_.w0.setZero();
+  move_.a0.setZero();
+  move_.alpha0.setZero();
   move_.t0 = t_;
   move_.fade = model::LostMotionFade{};
   move_.fade_s = 0.0;
@@ -273,18 +297,22 @@ model::Pose Executive::movePose() const {
   const double tau = std::clamp((t_ - move_.t0) / move_.duration, 0.0, 1.0);
   const double tau2 = tau * tau, tau3 = tau2 * tau;
   const double s = tau3 * (10.0 + tau * (-15.0 + 6.0 * tau));
-  // Quintic with p(0) = from, p'(0) = v0, p''(0) = 0 and p(1) = to, p'(1) = p''(1) = 0.
+  // Quintic with p(0) = from, p'(0) = v0, p''(0) = a0 and p(1) = to, p'(1) = p''(1) = 0.
   const double b = tau - 6.0 * tau3 + 8.0 * tau3 * tau - 3.0 * tau3 * tau2;
+  const double one_minus = 1.0 - tau;
+  const double c = 0.5 * tau2 * one_minus * one_minus * one_minus;  // c(0) = c'(0) = 0, c''(0) = 1, c = c' = c'' = 0 at 1
+  const double T = move_.duration;
   model::Pose p;
-  p.position_m = move_.from.position_m + s * (move_.to.position_m - move_.from.position_m) +
-                 (b * move_.duration) * move_.v0;
-  if (move_.w0.isZero(0.0)) {
+  p.position_m = move_.from.position_m + s * (move_.to.position_m - move_.from.position_m) + (b * T) * move_.v0 +
+                 (c * T * T) * move_.a0;
+  if (move_.w0.isZero(0.0) && move_.alpha0.isZero(0.0)) {
     p.orientation = move_.from.orientation.slerp(s, move_.to.orientation);
   } else {
     // The same boundary conditions on the rotation vector (base frame) from `from`.
     const model::Vec3 theta = model::rotationVector(move_.to.orientation * move_.from.orientation.conjugate());
-    p.orientation = (model::quatFromRotationVector(s * theta + (b * move_.duration) * move_.w0) * move_.from.orientation)
-                        .normalized();
+    p.orientation =
+        (model::quatFromRotationVector(s * theta + (b * T) * move_.w0 + (c * T * T) * move_.alpha0) * move_.from.orientation)
+            .normalized();
   }
   return p;
 }
@@ -380,6 +408,7 @@ void Executive::handleCommands() {
     config::initialStates(cfg_, active, passive);
     last_top_cmd_ = model_.reset(t_, active, passive);
     prev_top_cmd_ = last_top_cmd_;
+    prev2_top_cmd_ = last_top_cmd_;
     safety_.resetObserver();
     summary_.run_started_s = t_;
     auto_spent_ = true;  // after a stop or a reset the operator arms and starts again
@@ -397,6 +426,7 @@ bool Executive::acceptTopCommand(const model::Pose& top_in_base, const char* who
     return false;
   }
   if (!safety_.checkClearance(t_, top_in_base)) return false;
+  prev2_top_cmd_ = prev_top_cmd_;
   prev_top_cmd_ = last_top_cmd_;
   last_top_cmd_ = top_in_base;
   return true;
@@ -424,7 +454,7 @@ void Executive::stepState(const rig::RigInput& in) {
                               (in.leg_actual_m - start_legs_).cwiseAbs().maxCoeff() <= options_.home_tolerance_m;
         first_connect_ = false;
         if (at_start) {
-          last_top_cmd_ = prev_top_cmd_ = start_pose_;
+          last_top_cmd_ = prev_top_cmd_ = prev2_top_cmd_ = start_pose_;
           beginTare();
         } else {
           const model::Pose here = actualTopPose(in.leg_actual_m);
@@ -570,6 +600,7 @@ void Executive::stepState(const rig::RigInput& in) {
       }
       if (!safety_.observe(t_, out.wrench_in_A, out.relative.P_in_A)) return;
       if (!safety_.checkClearance(t_, out.top_in_base_command)) return;
+      prev2_top_cmd_ = prev_top_cmd_;
       prev_top_cmd_ = last_top_cmd_;
       last_top_cmd_ = out.top_in_base_command;
       if (!commandLegs(out.leg_targets_m)) return;

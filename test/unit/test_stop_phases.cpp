@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Dense>
+
 #include "dockhil/validation/scenario.h"
 
 namespace dockhil::validation {
@@ -161,6 +163,66 @@ TEST(StopPhases, EachTicksLabelIsThePhaseItsCommandCameFrom) {
     ASSERT_EQ(r.quantities.count("gap_at_return_home_m"), 1u);
     EXPECT_EQ(r.quantities.at("gap_at_return_home_m"), s.stop_gap_m[first[3]]);
   }
+}
+
+// The brake starts from the running command's acceleration (docs/executive.md#the-separating-stop):
+// the commands, by finite differences and by a polynomial fit, show no acceleration step at the
+// stop's start. Reference: the run's acceleration is the second difference of its last three
+// commands; the brake's commands (seed 001 condition 1: 15 ticks from 0.48 m/s) are a quartic in
+// time from the last run command (a cubic velocity profile), fitted by least squares, whose
+// second derivative at 0 is the brake's initial acceleration and third its initial jerk. Before,
+// the brake started at zero acceleration: a step of the run's 0.68 m/s^2, which the legs' third
+// difference sees as a_run / W (harmless only while leg_jerk >= leg_accel / W).
+TEST(StopPhases, TheBrakeContinuesTheRunsAcceleration) {
+  ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed001_condition1.yaml");
+  const model::StewartGeometry g = resolveScenario(spec);
+  const model::StewartKinematics kin(g);
+  const ScenarioResult r = runScenario(spec, kin, true);
+  ASSERT_TRUE(r.failure.empty()) << r.failure;
+  const ScenarioSeries& s = r.series;
+  const double dt = spec.cfg.period_s;
+  const std::size_t n = s.cmd_top_in_base.size();
+  ASSERT_GT(n, 3u);
+  const Vec3 p1 = position(s.cmd_top_in_base[n - 1]), p2 = position(s.cmd_top_in_base[n - 2]),
+             p3 = position(s.cmd_top_in_base[n - 3]);
+  const Vec3 v_run = (p1 - p2) / dt, a_run = (p1 - 2.0 * p2 + p3) / (dt * dt);
+  // The brake's commands up to (not including) its rest tick (tau clamped at 1 there).
+  std::size_t k_end = 0;
+  while (k_end < s.stop_phase.size() && s.stop_phase[k_end] == 1) ++k_end;
+  ASSERT_GE(k_end, 8u);
+  const std::size_t K = k_end - 1;
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(K), 4);
+  Eigen::MatrixXd b(static_cast<Eigen::Index>(K), 3);
+  for (std::size_t k = 0; k < K; ++k) {
+    const double t = static_cast<double>(k + 1) * dt;  // the first brake command is one period after the last run command
+    const auto row = static_cast<Eigen::Index>(k);
+    A.row(row) << t, t * t, t * t * t, t * t * t * t;
+    b.row(row) = (position(s.stop_cmd_top_in_base[k]) - p1).transpose();
+  }
+  const Eigen::MatrixXd c = A.colPivHouseholderQr().solve(b);
+  const double residual = (A * c - b).cwiseAbs().maxCoeff();
+  const Vec3 v0 = c.row(0).transpose(), a0 = 2.0 * c.row(1).transpose(), j0 = 6.0 * c.row(2).transpose();
+  std::printf("run's last command: |v| %.4f m/s, |a| %.4f m/s^2; brake fit (%zu ticks, residual %.2g m): |v(0)| %.4f m/s, "
+              "|a(0)| %.4f m/s^2, |a(0) - a_run| %.3g m/s^2 (a jerk of %.3g m/s^3 over one period), |j(0)| %.4g m/s^3\n",
+              v_run.norm(), a_run.norm(), K, residual, v0.norm(), a0.norm(), (a0 - a_run).norm(), (a0 - a_run).norm() / dt,
+              j0.norm());
+  EXPECT_LT(residual, 1e-9);                                   // the brake is that quartic
+  EXPECT_LT((v0 - v_run).norm(), 1e-6);                        // no velocity step
+  EXPECT_GT(a_run.norm(), 0.3);                                // the run was accelerating (else the next check is empty)
+  EXPECT_LT((a0 - a_run).norm(), 1e-3 * a_run.norm() + 1e-6);  // no acceleration step (before: the whole a_run)
+  EXPECT_LE(j0.norm(), 0.5 * spec.cfg.executive.safety.leg_jerk_mps3);  // the brake's own jerk: within its half
+  // The legs' targets as the safety monitor sees them (third difference over the 1 ms window)
+  // across the stop's start: within half the jerk limit.
+  std::vector<std::array<double, 6>> legs(s.leg_target_m.end() - 3, s.leg_target_m.end());
+  legs.insert(legs.end(), s.stop_leg_target_m.begin(), s.stop_leg_target_m.begin() + 4);
+  double leg_jerk = 0.0;
+  for (std::size_t i = 3; i < legs.size(); ++i)
+    for (std::size_t l = 0; l < 6; ++l)
+      leg_jerk = std::max(leg_jerk, std::abs(legs[i][l] - 3.0 * legs[i - 1][l] + 3.0 * legs[i - 2][l] - legs[i - 3][l]) /
+                                        (dt * dt * dt));
+  std::printf("legs across the stop's start: peak third difference %.4g m/s^3 (limit %.4g)\n", leg_jerk,
+              spec.cfg.executive.safety.leg_jerk_mps3);
+  EXPECT_LE(leg_jerk, 0.5 * spec.cfg.executive.safety.leg_jerk_mps3);
 }
 
 }  // namespace

@@ -178,6 +178,10 @@ class Executive {
     /// rad/s, base frame: the brake of a separating stop carries the command's rate too (zero
     /// for every other move, whose attitude is the slerp from `from` to `to`).
     model::Vec3 w0 = model::Vec3::Zero();
+    /// m/s^2 and rad/s^2, base frame: the brake's start continues the command's acceleration and
+    /// angular acceleration (p''(0); zero for every other move).
+    model::Vec3 a0 = model::Vec3::Zero();
+    model::Vec3 alpha0 = model::Vec3::Zero();
     double t0 = 0.0, duration = 0.0;
     /// A stop from a run with compensation.lost_motion on: the stage's offset continued from
     /// the stop on the IK targets (a transition under way finishes, then the offset fades out:
@@ -197,10 +201,13 @@ class Executive {
   /// run with executive.motion.separation_m > 0: brake, separation, then home (StopPhase).
   void startStop(bool before_this_tick);
   /// The separating stop's first phase: from the command `from` moving at v0 (m/s) and w0
-  /// (rad/s), to rest at from + v0 T / 2 (the attitude turned by w0 T / 2): a velocity of
-  /// v0 (1 - 3 tau^2 + 2 tau^3), peak acceleration 1.5 v / T and jerk 6 v / T^2, T chosen for
-  /// half the legs' acceleration and jerk limits (v: the fastest top anchor's speed).
-  void startBrake(const model::Pose& from, const model::Vec3& v0, const model::Vec3& w0);
+  /// (rad/s) and accelerating at a0 (m/s^2) and alpha0 (rad/s^2), to rest at
+  /// from + T (v0 / 2 + a0 T / 12) (the attitude turned likewise by w0, alpha0): a velocity of
+  /// v0 (1 - 3 tau^2 + 2 tau^3) + a0 T (tau - 2 tau^2 + tau^3), the acceleration continuous at
+  /// the start (no step for the legs' jerk limit), T chosen for half the legs' jerk limit and an
+  /// acceleration within max(half the legs' limit, the command's own) (executive.cpp).
+  void startBrake(const model::Pose& from, const model::Vec3& v0, const model::Vec3& w0, const model::Vec3& a0,
+                  const model::Vec3& alpha0);
   /// The separating stop's second phase: rest to rest from `from` by separation_m along the
   /// passive port's +z (the docking axis), within separation_speed_mps and half the legs'
   /// acceleration and jerk limits.
@@ -248,6 +255,7 @@ class Executive {
   model::ConditionCache condition_;  ///< acceptTopCommand()'s workspace bound along the commanded poses
   model::Pose last_top_cmd_;
   model::Pose prev_top_cmd_;   ///< the command one tick earlier (velocity at a stop)
+  model::Pose prev2_top_cmd_;  ///< two ticks earlier (the brake's start acceleration)
   model::Pose top_uncompensated_;  ///< the dynamics' relative pose carried to the top (before compensation)
   model::LegVector legs_now_ = model::LegVector::Zero();  ///< measured lengths of this tick
   model::LegVector hold_m_ = model::LegVector::Zero();
