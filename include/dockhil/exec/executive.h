@@ -152,8 +152,18 @@ class Executive {
   void linkLost(const char* why);
 
   [[nodiscard]] State state() const { return state_; }
-  /// The stop's phase (meaningful in State::kStopping).
+  /// The stop's phase (meaningful in State::kStopping): the phase the next command comes from
+  /// (a phase that ended this tick has already handed over to the next one).
   [[nodiscard]] StopPhase stopPhase() const { return stop_phase_; }
+  /// The state whose work made this tick's command (the leg targets written this tick): state()
+  /// is the state after the tick, which differs on the tick of a transition (e.g. the run's last
+  /// command, when the run ends after it, is a running command in a tick that ends stopping);
+  /// State::kFault in a tick that latched a fault (its targets were refused).
+  [[nodiscard]] State commandState() const { return command_state_; }
+  /// The stop phase whose move made this tick's command (meaningful when commandState() is
+  /// State::kStopping): the brake's last command (its rest pose) is the brake's, even though the
+  /// centring (or separation) takes over from the next tick on. What a record of the tick labels.
+  [[nodiscard]] StopPhase commandPhase() const { return command_phase_; }
   [[nodiscard]] bool finished() const;
   [[nodiscard]] const Fault& fault() const { return safety_.fault(); }
   /// The safety monitor (its limits, the interference check's smallest clearance).
@@ -171,6 +181,10 @@ class Executive {
     /// rad/s, base frame: the brake of a separating stop carries the command's rate too (zero
     /// for every other move, whose attitude is the slerp from `from` to `to`).
     model::Vec3 w0 = model::Vec3::Zero();
+    /// m/s^2 and rad/s^2, base frame: the brake's start continues the command's acceleration and
+    /// angular acceleration (p''(0); zero for every other move).
+    model::Vec3 a0 = model::Vec3::Zero();
+    model::Vec3 alpha0 = model::Vec3::Zero();
     double t0 = 0.0, duration = 0.0;
     /// A stop from a run with compensation.lost_motion on: the stage's offset continued from
     /// the stop on the IK targets (a transition under way finishes, then the offset fades out:
@@ -190,10 +204,13 @@ class Executive {
   /// run with executive.motion.separation_m > 0: brake, separation, then home (StopPhase).
   void startStop(bool before_this_tick);
   /// The separating stop's first phase: from the command `from` moving at v0 (m/s) and w0
-  /// (rad/s), to rest at from + v0 T / 2 (the attitude turned by w0 T / 2): a velocity of
-  /// v0 (1 - 3 tau^2 + 2 tau^3), peak acceleration 1.5 v / T and jerk 6 v / T^2, T chosen for
-  /// half the legs' acceleration and jerk limits (v: the fastest top anchor's speed).
-  void startBrake(const model::Pose& from, const model::Vec3& v0, const model::Vec3& w0);
+  /// (rad/s) and accelerating at a0 (m/s^2) and alpha0 (rad/s^2), to rest at
+  /// from + T (v0 / 2 + a0 T / 12) (the attitude turned likewise by w0, alpha0): a velocity of
+  /// v0 (1 - 3 tau^2 + 2 tau^3) + a0 T (tau - 2 tau^2 + tau^3), the acceleration continuous at
+  /// the start (no step for the legs' jerk limit), T chosen for half the legs' jerk limit and an
+  /// acceleration within max(half the legs' limit, the command's own) (executive.cpp).
+  void startBrake(const model::Pose& from, const model::Vec3& v0, const model::Vec3& w0, const model::Vec3& a0,
+                  const model::Vec3& alpha0);
   /// The separating stop's second phase: rest to rest from `from` by separation_m along the
   /// passive port's +z (the docking axis), within separation_speed_mps and half the legs'
   /// acceleration and jerk limits.
@@ -241,6 +258,7 @@ class Executive {
   model::ConditionCache condition_;  ///< acceptTopCommand()'s workspace bound along the commanded poses
   model::Pose last_top_cmd_;
   model::Pose prev_top_cmd_;   ///< the command one tick earlier (velocity at a stop)
+  model::Pose prev2_top_cmd_;  ///< two ticks earlier (the brake's start acceleration)
   model::Pose top_uncompensated_;  ///< the dynamics' relative pose carried to the top (before compensation)
   model::LegVector legs_now_ = model::LegVector::Zero();  ///< measured lengths of this tick
   model::LegVector hold_m_ = model::LegVector::Zero();
@@ -250,6 +268,8 @@ class Executive {
   bool auto_spent_ = false;  ///< auto arm/start apply to the first run only
   Move move_;
   StopPhase stop_phase_ = StopPhase::kHome;
+  State command_state_ = State::kConnect;         ///< commandState()
+  StopPhase command_phase_ = StopPhase::kHome;    ///< commandPhase()
   // Processed wrench and relative state of the current tick.
   model::Wrench wrench_in_A_;
   model::RelativeState relative_;
