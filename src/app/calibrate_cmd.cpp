@@ -161,6 +161,17 @@ const char* calibrateUsage() {
          "  --target-ef PCT      e_f target (default 0.2).\n"
          "  --iterations N       At most N runs (default 12).\n"
          "  --no-kp              Adjust the delay only.\n"
+         "  --repeats N          Run the experiment N times per iteration (1 to 100): the\n"
+         "                       iteration's e_r and e_f are those of the mean R and wnc over the\n"
+         "                       N runs, reported with their standard errors, and the search stops\n"
+         "                       when the targets are met by the mean or what remains to adjust is\n"
+         "                       below the standard error. In process each run has the next\n"
+         "                       sensor.seed (the search's k-th run sensor.seed + k); over CAN each\n"
+         "                       is a new session (the real rig repeats the physical run).\n"
+         "                       Default: 4 when the configuration records a noisy F/T sensor\n"
+         "                       (compensation.measured_force_noise_N above 0.05 N, as identify\n"
+         "                       writes it), else 1 (one run per iteration on sensor.seed).\n"
+         "                       Not with --case.\n"
          "  --tune-transition    With --case: tune the lost-motion stage's transition too\n"
          "                       (compensation.lost_motion.transition_s), one value for all\n"
          "                       cases, within the loader's bounds (2 loop periods, half the\n"
@@ -185,6 +196,7 @@ int runCalibrateCommand(int argc, char** argv) {
   validation::CalibrateOptions o;
   bool can = false;
   double connect_timeout_s = 10.0;
+  int repeats = 0;  // 0: the default (follows the recorded F/T noise)
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) { return flagValue(i, argc, argv, flag); };
@@ -208,6 +220,13 @@ int runCalibrateCommand(int argc, char** argv) {
       if (end == n.c_str() || *end != '\0' || v < 1 || v > 200)
         throw UsageError("--iterations needs a whole number from 1 to 200, not '" + n + "'");
       o.max_iterations = static_cast<int>(v);
+    } else if (a == "--repeats") {
+      const std::string n = value("--repeats");
+      char* end = nullptr;
+      const long v = std::strtol(n.c_str(), &end, 10);
+      if (end == n.c_str() || *end != '\0' || v < 1 || v > 100)
+        throw UsageError("--repeats needs a whole number from 1 to 100, not '" + n + "'");
+      repeats = static_cast<int>(v);
     } else if (a == "--case") {
       case_specs.push_back(value("--case"));
       if (case_specs.back().find('=') == std::string::npos)
@@ -225,8 +244,11 @@ int runCalibrateCommand(int argc, char** argv) {
   }
   if (o.tune_transition && case_specs.empty())
     throw UsageError("--tune-transition needs --case (it tunes one transition over several cases)");
+  if (repeats > 1 && !case_specs.empty())
+    throw UsageError("--repeats " + std::to_string(repeats) + " does not go with --case (a joint calibration runs each case once per evaluation)");
   LoadedRig loaded = loadRig(config, overrides);
   const config::RigConfig& cfg = loaded.cfg;
+  o.repeats = repeats > 0 ? repeats : case_specs.empty() ? validation::defaultCalibrationRepeats(cfg) : 1;
   if (can) {
     if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (needed for --backend can)");
     o.run = [connect_timeout_s](const config::RigConfig& c, const model::StewartKinematics& kin) {
@@ -237,14 +259,28 @@ int runCalibrateCommand(int argc, char** argv) {
   std::printf("dockhil calibrate: %s, %s backend, targets e_r <= %.3f %%, e_f <= %.3f %%, start: transport delay %.4f ms, kp %.4f\n",
               cfg.file.c_str(), can ? "can" : "in-process", 100 * o.target_rebound_error, 100 * o.target_frequency_error,
               cfg.compensation.transport_delay_s * 1e3, cfg.compensation.kp);
-  std::printf("  %4s %12s %9s %10s %9s %9s\n", "run", "delay ms", "kp", "R", "e_r %", "e_f %");
+  if (o.repeats > 1) {
+    std::printf("  %d runs per iteration (%s), each on the next sensor.seed from %llu: the mean R and wnc +- their standard "
+                "errors\n",
+                o.repeats,
+                repeats > 0 ? "--repeats"
+                            : ("the recorded F/T noise " + std::to_string(cfg.measured_force_noise_N) + " N > 0.05 N").c_str(),
+                static_cast<unsigned long long>(cfg.plant.sensor.seed));
+    std::printf("  %4s %12s %9s %10s %9s %19s %19s\n", "it", "delay ms", "kp", "mean R", "+- se", "e_r % +- se", "e_f % +- se");
+  } else {
+    std::printf("  %4s %12s %9s %10s %9s %9s\n", "run", "delay ms", "kp", "R", "e_r %", "e_f %");
+  }
   std::fflush(stdout);
   validation::CalibrationResult res;
   int reported = 0;
   try {
     res = validation::calibrate(cfg, *loaded.kin, o, [&reported](const validation::CalibrationStep& s) {
-      ++reported;
-      if (s.ok) {
+      reported += static_cast<int>(s.run_seed.size());
+      if (s.ok && s.repeats > 1) {
+        std::printf("  %4d %12.4f %9.5f %10.6f %9.6f %9.4f +- %6.4f %9.4f +- %6.4f\n", s.iteration, s.transport_delay_s * 1e3,
+                    s.kp, s.rebound, s.rebound_se, 100 * s.rebound_error, 100 * s.rebound_se, 100 * s.frequency_error,
+                    100 * s.wnc_over_wn_se);
+      } else if (s.ok) {
         std::printf("  %4d %12.4f %9.5f %10.6f %9.4f %9.4f\n", s.iteration, s.transport_delay_s * 1e3, s.kp, s.rebound,
                     100 * s.rebound_error, 100 * s.frequency_error);
       } else {
@@ -260,9 +296,16 @@ int runCalibrateCommand(int argc, char** argv) {
     std::fprintf(stderr, "dockhil calibrate: %s\n", res.error.c_str());
     return 4;  // a hard error (the runs failed), not "targets not met"
   }
-  std::printf("  %s: transport delay %.4f ms, kp %.5f (e_r %.4f %%, e_f %.4f %%)\n",
-              res.converged ? "targets met" : "targets NOT met (best run kept)", res.transport_delay_s * 1e3, res.kp,
-              100 * res.best.rebound_error, 100 * res.best.frequency_error);
+  if (res.noise_limited)
+    std::printf("  stopped: what remains to adjust is below the standard error of the mean of %d runs (R %.6f +- %.6f, "
+                "wnc/wn %.6f +- %.6f); more --repeats resolve less\n",
+                res.best.repeats, res.steps.back().rebound, res.steps.back().rebound_se, res.steps.back().wnc_over_wn,
+                res.steps.back().wnc_over_wn_se);
+  std::printf("  %s: transport delay %.4f ms, kp %.5f (e_r %.4f %%, e_f %.4f %%%s)\n",
+              res.converged ? "targets met" : res.noise_limited ? "targets NOT met by the mean, within its standard error (best kept)"
+                                                                : "targets NOT met (best run kept)",
+              res.transport_delay_s * 1e3, res.kp, 100 * res.best.rebound_error, 100 * res.best.frequency_error,
+              res.best.repeats > 1 ? ", of the mean" : "");
   std::ofstream f(out);
   if (!(f << withOverrides(validation::calibrationYaml(res, cfg, std::filesystem::absolute(cfg.file).lexically_normal().string()),
                           overrides))

@@ -325,6 +325,8 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
       p.estimator_bandwidth_hz = c.number("estimator_bandwidth_hz", Range{0.0, 0.2 / cfg.period_s, false, true});
     }
     cfg.compensation_sensor_delay_s = c.number("sensor_delay_s", Range::closed(0.0, 0.1));
+    // Optional: what identify measured (calibrate's default --repeats follows it).
+    if (c.has("measured_force_noise_N")) cfg.measured_force_noise_N = c.number("measured_force_noise_N", Range::nonNegative());
     const YAML::Node td = doc->root["compensation"]["transport_delay_s"];
     if (td && td.IsScalar() && td.Scalar() == "auto") {
       (void)c.string("transport_delay_s");

@@ -380,6 +380,11 @@ std::string compensationYaml(const IdentifyResult& r, const std::string& base_co
                   kEstimatorBandwidthHz, kEstimatorTargetFrequencyHz);
     out += buf;
   }
+  if (r.force_noise_samples >= 2) {
+    // Machine-readable: `dockhil calibrate` repeats each iteration's run when it is noisy.
+    std::snprintf(buf, sizeof buf, "  measured_force_noise_N: %.6g\n", r.force_noise_N);
+    out += buf;
+  }
   if (r.lost_motion_measured) {
     std::string comment = "  # lost motion (reversal test): per leg d +- 95 %, linear lag L +- 95 %\n";
     std::string list;

@@ -16,18 +16,48 @@ CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinema
   c.compensation.transport_delay_s = delay;
   c.transport_delay_auto = false;
   c.compensation.kp = kp;
-  const RunResult r = o.run ? o.run(c, kin) : runValidation(c, kin, false);
+  const int n = std::max(1, o.repeats);
   CalibrationStep s;
   s.iteration = it;
   s.transport_delay_s = delay;
   s.kp = kp;
-  s.ok = r.metrics.ok && !r.rig_fault;
-  s.failure = r.failure;
-  if (r.metrics.ok) {
-    s.rebound = r.metrics.rebound;
-    s.rebound_error = r.metrics.rebound_error;
-    s.frequency_error = r.metrics.frequency_error;
-    s.wnc_over_wn = r.metrics.wnc_radps / r.metrics.wn_radps;
+  s.repeats = n;
+  s.ok = true;
+  for (int k = 0; k < n; ++k) {
+    // One run: the configuration's seed (as before repeats); N runs: every run of the search the
+    // next seed (iteration it's runs (it - 1) N .. it N - 1).
+    if (n > 1) c.plant.sensor.seed = cfg.plant.sensor.seed + static_cast<std::uint64_t>((it - 1) * n + k);
+    const RunResult r = o.run ? o.run(c, kin) : runValidation(c, kin, false);
+    s.run_seed.push_back(c.plant.sensor.seed);
+    if (!(r.metrics.ok && !r.rig_fault)) {
+      s.ok = false;
+      s.failure = r.failure.empty() ? "no metrics" : r.failure;
+      if (n > 1) s.failure = "repeat " + std::to_string(k + 1) + " (sensor.seed " + std::to_string(c.plant.sensor.seed) + "): " + s.failure;
+      if (!r.metrics.ok) return s;
+    }
+    if (n == 1 && r.metrics.ok) {  // exactly the run's own figures
+      s.rebound = r.metrics.rebound;
+      s.rebound_error = r.metrics.rebound_error;
+      s.frequency_error = r.metrics.frequency_error;
+      s.wnc_over_wn = r.metrics.wnc_radps / r.metrics.wn_radps;
+    }
+    s.run_rebound.push_back(r.metrics.rebound);
+    s.run_wnc_over_wn.push_back(r.metrics.wnc_radps / r.metrics.wn_radps);
+    if (!s.ok) return s;
+  }
+  if (n > 1) {
+    const auto meanSe = [n](const std::vector<double>& v, double& mean, double& se) {
+      mean = 0.0;
+      for (double x : v) mean += x;
+      mean /= n;
+      double ss = 0.0;
+      for (double x : v) ss += (x - mean) * (x - mean);
+      se = std::sqrt(ss / (n - 1) / n);
+    };
+    meanSe(s.run_rebound, s.rebound, s.rebound_se);
+    meanSe(s.run_wnc_over_wn, s.wnc_over_wn, s.wnc_over_wn_se);
+    s.rebound_error = std::abs(s.rebound - 1.0);
+    s.frequency_error = std::abs(s.wnc_over_wn - 1.0);
   }
   return s;
 }
@@ -38,6 +68,10 @@ double score(const CalibrationStep& s, const CalibrateOptions& o) {
 }
 
 }  // namespace
+
+int defaultCalibrationRepeats(const config::RigConfig& cfg) {
+  return cfg.measured_force_noise_N > kCalibrationNoiseThresholdN ? kNoisyCalibrationRepeats : 1;
+}
 
 CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKinematics& kin, const CalibrateOptions& o,
                             const std::function<void(const CalibrationStep&)>& report) {
@@ -72,6 +106,16 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
       res.converged = true;
       break;
     }
+    // With repeats: a target the mean misses by less than its standard error cannot be told
+    // from the noise; adjusting for it would fit the repeats' noise. Stop when nothing else is left.
+    if (s.repeats > 1) {
+      const bool r_done = s.rebound_error <= o.target_rebound_error || s.rebound_error <= s.rebound_se;
+      const bool f_done = !o.adjust_kp || s.frequency_error <= o.target_frequency_error || s.frequency_error <= s.wnc_over_wn_se;
+      if (r_done && f_done) {
+        res.noise_limited = true;
+        break;
+      }
+    }
     const double f = s.rebound - 1.0;
     double slope = -40.0;
     if (have_prev && std::abs(delay - prev_d) > 1e-7) {
@@ -96,19 +140,28 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
 }
 
 std::string calibrationYaml(const CalibrationResult& r, const config::RigConfig& cfg, const std::string& base_config) {
+  std::size_t runs = 0;
+  for (const auto& s : r.steps) runs += s.run_seed.size();
+  const int n = r.best.repeats;
+  char repeats[256] = "";
+  if (n > 1)
+    std::snprintf(repeats, sizeof repeats, "# Each iteration the mean of %d runs (new sensor noise each): R +- %.6f, wnc/wn +- %.6f (standard errors)%s.\n",
+                  n, r.best.rebound_se, r.best.wnc_over_wn_se,
+                  r.noise_limited ? "; stopped where the remaining adjustment was below the standard error" : "");
   char buf[2048];
   std::snprintf(buf, sizeof buf,
                 "# The compensation as `dockhil calibrate` left it: %zu runs of the collision-rebound\n"
                 "# experiment, best e_r %.4f %%, e_f %.4f %% (R %.6f), %s.\n"
+                "%s"
                 "# Started from %s: transport delay %.4f ms, kp %.4f.\n"
                 "# dockhil-calibrate: runs %zu, targets_met %s\n"
                 "include: %s\n"
                 "compensation:\n"
                 "  transport_delay_s: %.7f\n"
                 "  kp: %.6f\n",
-                r.steps.size(), 100 * r.best.rebound_error, 100 * r.best.frequency_error, r.best.rebound,
-                r.converged ? "targets met" : "targets NOT met", cfg.file.c_str(), cfg.compensation.transport_delay_s * 1e3,
-                cfg.compensation.kp, r.steps.size(), r.converged ? "yes" : "no", base_config.c_str(), r.transport_delay_s, r.kp);
+                runs, 100 * r.best.rebound_error, 100 * r.best.frequency_error, r.best.rebound,
+                r.converged ? "targets met" : "targets NOT met", repeats, cfg.file.c_str(), cfg.compensation.transport_delay_s * 1e3,
+                cfg.compensation.kp, runs, r.converged ? "yes" : "no", base_config.c_str(), r.transport_delay_s, r.kp);
   return buf;
 }
 
@@ -171,8 +224,10 @@ JointStep evaluateJoint(const std::vector<CalibrationCase>& cases, const Calibra
 
 }  // namespace
 
-JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases, const CalibrateOptions& o,
+JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases, const CalibrateOptions& options,
                                       const std::function<void(const JointStep&)>& report) {
+  CalibrateOptions o = options;
+  o.repeats = 1;  // the cases' own seeds (repeats are the single-case search's)
   JointCalibrationResult res;
   if (cases.empty()) {
     res.error = "no cases";

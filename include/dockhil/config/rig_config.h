@@ -74,6 +74,10 @@ struct RigConfig {
   /// loop periods (the compensator's own knowledge, never the plant's actuator.delay_s / sensor.delay_s).
   bool transport_delay_auto = true;
   double compensation_sensor_delay_s = 0.0;  ///< compensation.sensor_delay_s: the F/T path's delay, s
+  /// Optional compensation.measured_force_noise_N: the F/T force noise (1 sigma, N) that
+  /// `dockhil identify` measured at rest; -1 when the file records none. The compensator does not
+  /// use it; `dockhil calibrate`'s default --repeats follows it (docs/identification.md).
+  double measured_force_noise_N = -1.0;
   ValidationConfig validation;
   CanConfig can;                     ///< optional `can:` section (CAN backend and virtual rig)
   ExecConfig executive;              ///< optional `executive:` section (the daemon)

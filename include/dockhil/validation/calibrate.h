@@ -13,6 +13,7 @@
 /// plant model) or, through CalibrateOptions::run, each run over CAN against dockhil-vrig or the
 /// real rig and its spring device.
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -34,6 +35,14 @@ struct CalibrateOptions {
   /// whose stage would break the loader's bounds (2 loop periods, half the leg limits) counts as
   /// a failed run. Ignored when the configuration has no lost-motion stage.
   bool tune_transition = false;
+  /// Runs of the experiment per iteration (issue 9, "calibrate under noise"): the iteration's
+  /// objective is their mean, with its standard error. 1: one run on the configuration's
+  /// sensor.seed every iteration (the behaviour without repeats). N > 1: run k of the search
+  /// (k = 0, 1, ... over all iterations, iteration i's repeats k = (i-1) N .. i N - 1) on
+  /// sensor.seed + k, new noise every run as on a real rig (where the seed means nothing and the
+  /// physical run is repeated); the search then stops when what remains to adjust is below the
+  /// standard error of the mean (CalibrationResult::noise_limited). Single-case search only.
+  int repeats = 1;
   /// One collision–rebound run with the iteration's configuration (its compensation set);
   /// empty: in process, runValidation(cfg, kinematics, false). `dockhil calibrate --backend can`
   /// runs each over CAN, a new master session on the rig. May throw (e.g. rig::RigError when the
@@ -41,18 +50,40 @@ struct CalibrateOptions {
   std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> run;
 };
 
+/// calibrate's default repeats for a configuration that records a noisy F/T sensor.
+inline constexpr int kNoisyCalibrationRepeats = 4;
+/// Above this recorded force noise (config::RigConfig::measured_force_noise_N, 1 sigma) the
+/// default is kNoisyCalibrationRepeats: identify's own threshold for the predictor's estimator
+/// (ident::kEstimatorNoiseThresholdN), where one run's R scatters by ~1 % (docs/identification.md).
+inline constexpr double kCalibrationNoiseThresholdN = 0.05;
+
+/// The default CalibrateOptions::repeats for `cfg`: kNoisyCalibrationRepeats when it records a
+/// measured force noise above kCalibrationNoiseThresholdN, else 1 (no figure recorded: 1).
+[[nodiscard]] int defaultCalibrationRepeats(const config::RigConfig& cfg);
+
 /// One run of the search.
 struct CalibrationStep {
   int iteration = 0;
   double transport_delay_s = 0.0, kp = 1.0;
   double rebound = 0.0, rebound_error = 0.0, frequency_error = 0.0;
   double wnc_over_wn = 0.0;  ///< replicated over analytic contact frequency
-  bool ok = false;      ///< the run produced metrics
+  bool ok = false;      ///< the run produced metrics (every repeat did)
   std::string failure;  ///< why not
+  /// With repeats: rebound and wnc_over_wn are the means over the repeats, rebound_error and
+  /// frequency_error the errors of the means (|mean R - 1|, |mean wnc/wn - 1|), and these the
+  /// standard errors of the means, s / sqrt(N) (0 for one run).
+  int repeats = 1;
+  double rebound_se = 0.0, wnc_over_wn_se = 0.0;
+  std::vector<double> run_rebound, run_wnc_over_wn;  ///< each repeat's R and wnc/wn
+  std::vector<std::uint64_t> run_seed;               ///< each repeat's sensor.seed
 };
 
 struct CalibrationResult {
   bool converged = false;
+  /// With repeats: the search stopped because each target not met by the mean is within one
+  /// standard error of it (R - 1 and wnc/wn - 1 no larger than their standard errors): what
+  /// remains to adjust is below what the repeats resolve.
+  bool noise_limited = false;
   std::vector<CalibrationStep> steps;
   double transport_delay_s = 0.0, kp = 1.0;  ///< the best run's
   CalibrationStep best;
