@@ -88,8 +88,21 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
     if (report) report(s);
     if (res.steps.size() == 1 || score(s, o) < score(res.best, o)) res.best = s;
   };
+  // With repeats: the runs' spread pooled over the iterations so far (the noise's spread does
+  // not depend on the parameters; four runs alone estimate it to +- 40 %).
+  double ss_r = 0.0, ss_w = 0.0;
+  int dof = 0;
   for (int it = 1; it <= o.max_iterations; ++it) {
-    const CalibrationStep s = runOnce(cfg, kin, it, delay, kp, o);
+    CalibrationStep s = runOnce(cfg, kin, it, delay, kp, o);
+    if (s.ok && s.repeats > 1) {
+      for (std::size_t k = 0; k < s.run_rebound.size(); ++k) {
+        ss_r += (s.run_rebound[k] - s.rebound) * (s.run_rebound[k] - s.rebound);
+        ss_w += (s.run_wnc_over_wn[k] - s.wnc_over_wn) * (s.run_wnc_over_wn[k] - s.wnc_over_wn);
+      }
+      dof += s.repeats - 1;
+      s.rebound_se = std::sqrt(ss_r / dof / s.repeats);
+      s.wnc_over_wn_se = std::sqrt(ss_w / dof / s.repeats);
+    }
     consider(s);
     if (!s.ok) {
       if (it == 1) {

@@ -41,6 +41,7 @@ expect 0 "Usage: dockhil" -- --help
 # identify and calibrate (issue 9): bad flags, refused excitations (nothing moves), a short run each.
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+printf 'include: %s/config/validation.yaml\ncompensation:\n  measured_force_noise_N: 0.5\n' "$PWD" >"$tmp/noisy.yaml"
 expect 2 "unknown option '--bogus' for identify" -- identify --bogus
 expect 2 "excitation refused before the session: peak leg acceleration .* exceeds" -- identify --amplitude 0.003 --quiet --out "$tmp/x.yaml"
 expect 2 "only 4 distinct lines" -- identify --fmax 2 --quiet --out "$tmp/x.yaml"
@@ -66,6 +67,13 @@ expect 4 "the first runs failed: leg_acceleration" -- calibrate --case executive
 expect 2 "--case needs KEY=VALUE\[;KEY=VALUE...\], not 'foo'" -- calibrate --case foo
 expect 2 "--case 'contact.stifnes=1': .*has no key 'contact.stifnes'" -- calibrate --case contact.stifnes=1 --out "$tmp/x.yaml"
 expect 2 "--tune-transition needs --case" -- calibrate --tune-transition --out "$tmp/x.yaml"
+expect 2 "--repeats needs a whole number from 1 to 100, not '0'" -- calibrate --repeats 0 --out "$tmp/x.yaml"
+expect 2 "--repeats needs a whole number from 1 to 100, not '-3'" -- calibrate --repeats -3 --out "$tmp/x.yaml"
+expect 2 "--repeats needs a whole number from 1 to 100, not '2.5'" -- calibrate --repeats 2.5 --out "$tmp/x.yaml"
+expect 2 "--repeats needs a value" -- calibrate --repeats
+expect 2 "--repeats 3 does not go with --case" -- calibrate --repeats 3 --case contact.stiffness_N_per_m=5e4 --out "$tmp/x.yaml"
+expect 2 "compensation.measured_force_noise_N: expected a number >= 0" -- \
+  validate --config "$tmp/noisy.yaml" --set compensation.measured_force_noise_N=-1
 # Two cases that drive different rigs under one rig fingerprint (an FNV-1a collision found by
 # rig_case_collide among neighbouring values of the contact stiffness) are refused over CAN
 # before any session (the rig could not tell them apart).
@@ -84,6 +92,10 @@ expect 2 "--amplitude contact needs an approach speed \(scenario.initial_twist_i
 expect 0 "S\(s\) for the compensation: wn 1(4\.99|5\.00)" -- identify --quiet --legs 2 --out "$tmp/i.yaml"
 expect 0 "result +PASS" -- validate --config "$tmp/i.yaml"
 expect 0 "targets met" -- calibrate --set compensation.platform.delay_s=0.0025 --out "$tmp/c.yaml"
+# The recorded F/T noise (as identify writes it) sets calibrate's default repeats; --repeats 1 overrides it.
+expect 0 "4 runs per iteration \(the recorded F/T noise 0.5.* N > 0.05 N\), each on the next sensor.seed from 42" -- \
+  calibrate --config "$tmp/noisy.yaml" --out "$tmp/c.yaml"
+expect 0 "run +delay ms +kp +R +e_r % +e_f %" -- calibrate --config "$tmp/noisy.yaml" --repeats 1 --out "$tmp/c.yaml"
 # dockhil scenario (docs/scenarios.md)
 expect 2 "scenario needs 'run FILE...'" -- scenario
 expect 2 "scenario run needs at least one scenario FILE" -- scenario run

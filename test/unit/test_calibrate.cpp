@@ -5,6 +5,8 @@
 // as a configuration carrying the calibrated keys.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <utility>
@@ -142,6 +144,9 @@ TEST(Calibrate, ANoisySensorIsIdentifiedCalibratedAndRunWithThePredictorsEstimat
     std::ofstream(id_path) << ident::compensationYaml(id, preset);
     const config::RigConfig c_id = load(id_path, noisy).first;
     EXPECT_EQ(c_id.compensation.estimator_bandwidth_hz, estimator ? ident::kEstimatorBandwidthHz : 0.0);
+    // The noise figure identify measured, machine-readable: calibrate's default repeats follow it.
+    EXPECT_NEAR(c_id.measured_force_noise_N, id.force_noise_N, 1e-5 * id.force_noise_N);
+    EXPECT_EQ(defaultCalibrationRepeats(c_id), kNoisyCalibrationRepeats);
     const CalibrationResult cal = calibrate(c_id, kin, CalibrateOptions{});
     if (!estimator) {
       EXPECT_FALSE(cal.error.empty());  // the first runs stop: nothing to calibrate from
@@ -250,6 +255,133 @@ TEST(Calibrate, AWrittenTransitionReadsBackExactly) {
   const auto at = yaml.find(key);
   ASSERT_NE(at, std::string::npos) << yaml;
   EXPECT_EQ(std::stod(yaml.substr(at + key.size())), 2.0 / 1500.0) << yaml.substr(at);
+}
+
+// calibrate --repeats (issue 9, calibrating under noise): each iteration runs the experiment N
+// times, run k of the search on sensor.seed + k. Checked on real runs of the reference rig (from a
+// delay 0.5 ms short, so that the search takes a second iteration) against what the runs
+// themselves returned, captured by the test: the seeds are consecutive and distinct, the runs
+// differ (new noise each), and the step's mean R, wnc/wn, their standard errors (s_p / sqrt(N),
+// the spread pooled over the iterations; by hand here) and the errors of the means |mean - 1|
+// are the runs' own.
+TEST(Calibrate, RepeatsRunOnConsecutiveSeedsAndReportTheMeanAndItsStandardError) {
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+  config::RigConfig cfg = config::loadRigConfig(ref, {"compensation.platform.delay_s=0.0025"});  // its 0.02 N noise
+  const model::StewartGeometry geo = config::loadPlatform(cfg);
+  config::resolveMounting(cfg, geo);
+  const model::StewartKinematics kin(geo);
+  CalibrateOptions o;
+  o.repeats = 3;
+  o.max_iterations = 2;
+  std::vector<std::uint64_t> seeds;
+  std::vector<double> rs, ws;
+  o.run = [&](const config::RigConfig& c, const model::StewartKinematics& k) {
+    const RunResult r = runValidation(c, k, false);
+    seeds.push_back(c.plant.sensor.seed);
+    rs.push_back(r.metrics.rebound);
+    ws.push_back(r.metrics.wnc_radps / r.metrics.wn_radps);
+    return r;
+  };
+  const CalibrationResult res = calibrate(cfg, kin, o);
+  ASSERT_TRUE(res.error.empty()) << res.error;
+  ASSERT_EQ(res.steps.size(), 2u);  // the first iteration is 2 % off: a second one follows
+  ASSERT_EQ(seeds.size(), 6u);
+  for (std::size_t k = 0; k < seeds.size(); ++k) EXPECT_EQ(seeds[k], cfg.plant.sensor.seed + k) << k;
+  for (std::size_t k = 1; k < 3; ++k) EXPECT_NE(rs[k], rs[0]) << "the repeats ran on the same noise";
+  for (std::size_t i = 0; i < 2; ++i) {
+    const CalibrationStep& s = res.steps[i];
+    ASSERT_TRUE(s.ok) << s.failure;
+    EXPECT_EQ(s.repeats, 3);
+    // The mean of this iteration's runs; the standard error from the spread pooled over the
+    // iterations so far (2 degrees of freedom each): s_p^2 = sum of squares / (2 (i + 1)).
+    const auto by_hand = [i](const std::vector<double>& v, double& mean, double& se) {
+      double ss = 0.0;
+      for (std::size_t j = 0; j <= i; ++j) {
+        const double a = v[3 * j], b = v[3 * j + 1], c = v[3 * j + 2], m = (a + b + c) / 3.0;
+        ss += (a - m) * (a - m) + (b - m) * (b - m) + (c - m) * (c - m);
+        mean = m;
+      }
+      se = std::sqrt(ss / (2.0 * static_cast<double>(i + 1)) / 3.0);
+    };
+    double mr, ser, mw, sew;
+    by_hand(rs, mr, ser);
+    by_hand(ws, mw, sew);
+    EXPECT_NEAR(s.rebound, mr, 1e-12);
+    EXPECT_NEAR(s.rebound_se, ser, 1e-12);
+    EXPECT_GT(s.rebound_se, 0.0);
+    EXPECT_NEAR(s.wnc_over_wn, mw, 1e-12);
+    EXPECT_NEAR(s.wnc_over_wn_se, sew, 1e-12);
+    EXPECT_NEAR(s.rebound_error, std::abs(mr - 1.0), 1e-12);
+    EXPECT_NEAR(s.frequency_error, std::abs(mw - 1.0), 1e-12);
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(s.run_seed[k], seeds[3 * i + k]);
+  }
+  // The machine-readable line counts the runs, not the iterations.
+  EXPECT_NE(calibrationYaml(res, cfg, ref).find("# dockhil-calibrate: runs 6, "), std::string::npos);
+}
+
+// The stopping rule on runs whose R the test prescribes (o.run returns them; wnc = wn): a mean
+// 0.2 % off the target's 0.1 % with a standard error (by hand 0.00238) larger than that is noise
+// the search must not chase — it stops after the first iteration, targets not met, noise-limited;
+// the same mean with a small spread (standard error 0.00029) is a bias it corrects: a second
+// iteration, at a longer delay (R falls as the predicted delay grows).
+TEST(Calibrate, RepeatsStopWhenWhatRemainsIsBelowTheStandardError) {
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+  const config::RigConfig cfg = config::loadRigConfig(ref);
+  const model::StewartGeometry geo = config::loadPlatform(cfg);
+  const model::StewartKinematics kin(geo);
+  for (const bool wide : {true, false}) {
+    const std::vector<double> rs = wide ? std::vector<double>{0.999, 1.005, 0.997, 1.007}
+                                        : std::vector<double>{1.0015, 1.0025, 1.0015, 1.0025};
+    std::size_t k = 0;
+    CalibrateOptions o;
+    o.repeats = 4;
+    o.max_iterations = 2;
+    o.run = [&](const config::RigConfig&, const model::StewartKinematics&) {
+      RunResult r;
+      r.metrics.ok = true;
+      r.metrics.rebound = rs[k++ % 4];
+      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+      r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
+      return r;
+    };
+    const CalibrationResult res = calibrate(cfg, kin, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    EXPECT_FALSE(res.converged);
+    const CalibrationStep& s = res.steps.front();
+    EXPECT_NEAR(s.rebound, 1.002, 1e-12);
+    EXPECT_NEAR(s.rebound_se, wide ? std::sqrt(68e-6 / 12.0) : std::sqrt(1e-6 / 12.0), 1e-12);
+    EXPECT_EQ(res.noise_limited, wide) << s.rebound_se;
+    EXPECT_EQ(res.steps.size(), wide ? 1u : 2u);
+    EXPECT_EQ(k, wide ? 4u : 8u);
+    if (!wide) {
+      EXPECT_GT(res.steps[1].transport_delay_s, s.transport_delay_s);  // R > 1: a longer delay
+    }
+  }
+}
+
+// calibrate's default repeats follow the F/T noise identify recorded
+// (compensation.measured_force_noise_N): above identify's own estimator threshold 4, at or below
+// it (and with no figure recorded) 1, the search of before. The key as identify writes it is
+// checked where identify runs (the noisy flow above).
+TEST(Calibrate, TheDefaultRepeatsFollowTheRecordedNoise) {
+  EXPECT_EQ(kCalibrationNoiseThresholdN, ident::kEstimatorNoiseThresholdN);
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+  EXPECT_EQ(defaultCalibrationRepeats(config::loadRigConfig(ref)), 1);
+  EXPECT_EQ(config::loadRigConfig(ref).measured_force_noise_N, -1.0);
+  // An optional key: a file over the reference that records it (as identify's file does).
+  const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_calibrate";
+  std::filesystem::create_directories(dir);
+  const std::string noisy = (dir / "measured_noise.yaml").string();
+  std::ofstream(noisy) << "include: " << ref << "\ncompensation:\n  measured_force_noise_N: 0.5\n";
+  const auto with = [&](const std::string& v) {
+    return defaultCalibrationRepeats(config::loadRigConfig(noisy, {"compensation.measured_force_noise_N=" + v}));
+  };
+  EXPECT_EQ(with("0.5"), kNoisyCalibrationRepeats);
+  EXPECT_EQ(with("0.0501"), kNoisyCalibrationRepeats);
+  EXPECT_EQ(with("0.05"), 1);
+  EXPECT_EQ(with("0.0331"), 1);  // the realistic preset's 0.03 N as identify measures it
+  EXPECT_EQ(with("0"), 1);
+  EXPECT_THROW((void)config::loadRigConfig(noisy, {"compensation.measured_force_noise_N=-0.1"}), config::ConfigError);
 }
 
 }  // namespace

@@ -71,7 +71,8 @@ struct CalibrationStep {
   std::string failure;  ///< why not
   /// With repeats: rebound and wnc_over_wn are the means over the repeats, rebound_error and
   /// frequency_error the errors of the means (|mean R - 1|, |mean wnc/wn - 1|), and these the
-  /// standard errors of the means, s / sqrt(N) (0 for one run).
+  /// standard errors of the means, s_p / sqrt(N), with the runs' spread pooled over this and the
+  /// earlier iterations: s_p^2 = sum_i sum_k (x_ik - mean_i)^2 / sum_i (N - 1) (0 for one run).
   int repeats = 1;
   double rebound_se = 0.0, wnc_over_wn_se = 0.0;
   std::vector<double> run_rebound, run_wnc_over_wn;  ///< each repeat's R and wnc/wn
