@@ -384,5 +384,58 @@ TEST(Calibrate, TheDefaultRepeatsFollowTheRecordedNoise) {
   EXPECT_THROW((void)config::loadRigConfig(noisy, {"compensation.measured_force_noise_N=-0.1"}), config::ConfigError);
 }
 
+// Calibrating on a 0.5 N sensor (the realistic preset, identified with its noise: the
+// estimator on): one run per iteration tunes on one noise realisation (one run's R scatters by
+// 0.37 % sd against the 0.1 % target), four runs per iteration on their mean. The reference is
+// each calibrated file's run without sensor noise, which neither search saw. Over three starting
+// seeds (the first three of the measurement in docs/identification.md, not chosen) the noise-free
+// worst of e_r / target and e_f / target is smaller on average with repeats; and the repeats'
+// reported uncertainty is honest: the noise-free R lies within the final mean's error plus three
+// standard errors of 1, and wnc / wn likewise.
+TEST(Calibrate, RepeatsOnANoisySensorCalibrateCloserToTheNoiseFreeRig) {
+  const std::string preset = std::string(DOCKHIL_SOURCE_DIR) + "/config/presets/realistic.yaml";
+  const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_calibrate";
+  std::filesystem::create_directories(dir);
+  auto load = [](const std::string& file, const std::vector<std::string>& ov) {
+    config::RigConfig cfg = config::loadRigConfig(file, ov);
+    const model::StewartGeometry geo = config::loadPlatform(cfg);
+    config::resolveMounting(cfg, geo);
+    return std::make_pair(cfg, geo);
+  };
+  const auto [rig, geo] = load(preset, {"sensor.noise_force_N=0.5"});
+  const model::StewartKinematics kin(geo);
+  const ident::IdentifyResult id = ident::runIdentification(rig, kin, ident::IdentifyOptions{});
+  ASSERT_TRUE(id.ok) << id.error;
+  const std::string id_path = (dir / "noisy_id_repeats.yaml").string();
+  std::ofstream(id_path) << ident::compensationYaml(id, preset);
+  double score[2] = {0.0, 0.0};  // repeats 1, repeats 4
+  for (const int seed : {100, 110, 120}) {
+    const config::RigConfig c_id = load(id_path, {"sensor.noise_force_N=0.5", "sensor.seed=" + std::to_string(seed)}).first;
+    ASSERT_EQ(defaultCalibrationRepeats(c_id), 4);
+    for (const int repeats : {1, 4}) {
+      CalibrateOptions o;
+      o.repeats = repeats;
+      const CalibrationResult cal = calibrate(c_id, kin, o);
+      ASSERT_TRUE(cal.error.empty()) << cal.error;
+      config::RigConfig quiet = c_id;
+      quiet.compensation.transport_delay_s = cal.transport_delay_s;
+      quiet.transport_delay_auto = false;
+      quiet.compensation.kp = cal.kp;
+      quiet.plant.sensor.noise_force_N = 0.0;
+      quiet.plant.sensor.noise_torque_Nm = 0.0;
+      const RunResult q = runValidation(quiet, kin, false);
+      ASSERT_TRUE(q.metrics.ok && q.failure.empty()) << q.failure;
+      score[repeats == 4] += std::max(q.metrics.rebound_error / o.target_rebound_error,
+                                      q.metrics.frequency_error / o.target_frequency_error) / 3.0;
+      if (repeats == 4) {
+        const CalibrationStep& b = cal.best;
+        EXPECT_LE(q.metrics.rebound_error, b.rebound_error + 3.0 * b.rebound_se) << seed;
+        EXPECT_LE(q.metrics.frequency_error, b.frequency_error + 3.0 * b.wnc_over_wn_se) << seed;
+      }
+    }
+  }
+  EXPECT_LT(score[1], score[0]) << "repeats 4: " << score[1] << " x the targets on average, repeats 1: " << score[0];
+}
+
 }  // namespace
 }  // namespace dockhil::validation
