@@ -120,28 +120,32 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
       break;
     }
     // With repeats: a target the mean misses by less than its standard error cannot be told
-    // from the noise; adjusting for it would fit the repeats' noise. Stop when nothing else is left.
-    if (s.repeats > 1) {
-      const bool r_done = s.rebound_error <= o.target_rebound_error || s.rebound_error <= s.rebound_se;
-      const bool f_done = !o.adjust_kp || s.frequency_error <= o.target_frequency_error || s.frequency_error <= s.wnc_over_wn_se;
-      if (r_done && f_done) {
-        res.noise_limited = true;
-        break;
-      }
+    // from the noise; adjusting for it would fit the repeats' noise. Such a term is held, and the
+    // search stops when both are.
+    const bool noisy = s.repeats > 1;
+    const bool r_done = noisy && (s.rebound_error <= o.target_rebound_error || s.rebound_error <= s.rebound_se);
+    const bool f_done = noisy && (!o.adjust_kp || s.frequency_error <= o.target_frequency_error ||
+                                  s.frequency_error <= s.wnc_over_wn_se);
+    if (r_done && f_done) {
+      res.noise_limited = true;
+      break;
     }
     const double f = s.rebound - 1.0;
     double slope = -40.0;
     if (have_prev && std::abs(delay - prev_d) > 1e-7) {
       const double sec = (f - prev_f) / (delay - prev_d);
-      if (sec < 0.0 && std::isfinite(sec)) slope = sec;  // keep the physical sign
+      // Keep the physical sign; with repeats only a change of R larger than the noise of the
+      // difference of two means (2 sqrt(2) standard errors) is a slope.
+      if (sec < 0.0 && std::isfinite(sec) && (!noisy || std::abs(f - prev_f) > 2.0 * std::sqrt(2.0) * s.rebound_se))
+        slope = sec;
     }
     prev_d = delay;
     prev_f = f;
     have_prev = true;
-    double next = delay - f / slope;
+    double next = r_done ? delay : delay - f / slope;
     next = std::clamp(next, lo, hi);
     // wnc ~ sqrt(kp): kp (wn / wnc)^2 puts wnc on wn, bounded to +-20 % per step.
-    if (o.adjust_kp && s.frequency_error > o.target_frequency_error && s.wnc_over_wn > 0.0) {
+    if (o.adjust_kp && !f_done && s.frequency_error > o.target_frequency_error && s.wnc_over_wn > 0.0) {
       kp *= std::clamp(1.0 / (s.wnc_over_wn * s.wnc_over_wn), 0.8, 1.2);
       have_prev = false;  // a new kp moves R too: the secant restarts from the default slope
     }
