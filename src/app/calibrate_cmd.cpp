@@ -159,7 +159,7 @@ const char* calibrateUsage() {
          "                       (default calibrated.yaml).\n"
          "  --target-er PCT      e_r target (default 0.1).\n"
          "  --target-ef PCT      e_f target (default 0.2).\n"
-         "  --iterations N       At most N runs (default 12).\n"
+         "  --iterations N       At most N iterations (default 12; one run each, or --repeats).\n"
          "  --no-kp              Adjust the delay only.\n"
          "  --repeats N          Run the experiment N times per iteration (1 to 100): the\n"
          "                       iteration's e_r and e_f are those of the mean R and wnc over the\n"
@@ -306,6 +306,10 @@ int runCalibrateCommand(int argc, char** argv) {
                                                                 : "targets NOT met (best run kept)",
               res.transport_delay_s * 1e3, res.kp, 100 * res.best.rebound_error, 100 * res.best.frequency_error,
               res.best.repeats > 1 ? ", of the mean" : "");
+  if (res.best.repeats > 1)
+    std::printf("  the mean of %d runs: R %.6f +- %.6f, wnc/wn %.6f +- %.6f (standard errors): the rig's own error is known to "
+                "that\n",
+                res.best.repeats, res.best.rebound, res.best.rebound_se, res.best.wnc_over_wn, res.best.wnc_over_wn_se);
   std::ofstream f(out);
   if (!(f << withOverrides(validation::calibrationYaml(res, cfg, std::filesystem::absolute(cfg.file).lexically_normal().string()),
                           overrides))

@@ -57,6 +57,10 @@ const char* kUsage =
     "                       --backend can) by the fingerprint of its rig-side parameters gets the\n"
     "                       first case that matches and the rig's confirmation, or \"no such case\"\n"
     "                       (the rig keeps its case). Not with --scenario; can.* keys refused.\n"
+    "  --session-seeds      Lockstep: the F/T noise of the n-th master session (0 the first) on\n"
+    "                       sensor.seed + n, new noise every session as on a real rig (dockhil\n"
+    "                       calibrate --repeats N --backend can: the search's k-th run on\n"
+    "                       sensor.seed + k, as in process). Default: every session on sensor.seed.\n"
     "  --clock MODE         lockstep: advance one period per SYNC round and acknowledge it\n"
     "                       (deterministic; what `dockhil validate --backend can` needs);\n"
     "                       free: run in real time. Default: can.clock of the configuration.\n"
@@ -104,6 +108,7 @@ struct Options {
   double exit_after_stop_s = -1.0;
   double free_after_idle_s = 0.0;
   bool quiet = false;
+  bool session_seeds = false;
   std::string can_log;  // "": no CAN record
   std::vector<std::string> cases;  // --case specs: rig cases 1..N
 };
@@ -157,6 +162,8 @@ Options parse(int argc, char** argv) {
     } else if (a == "--can-log") {
       o.can_log = value("--can-log");
       if (o.can_log.empty()) throw UsageError("--can-log needs a file name");
+    } else if (a == "--session-seeds") {
+      o.session_seeds = true;
     } else if (a == "--quiet") {
       o.quiet = true;
     } else if (a == "-h" || a == "--help") {
@@ -295,6 +302,7 @@ int run(const Options& o) {
     auto r = std::make_unique<vrig::VirtualRig>(c.cfg, *c.kin, ports, at);
     watch.attach(*r);
     r->emulateOnly(emulated);
+    r->setSessionSeeds(o.session_seeds);
     for (const auto& f : o.faults) r->schedule(f);
     r->powerOn();
     return r;

@@ -289,6 +289,7 @@ void VirtualRig::handle(int bus, const io::CanFrame& frame) {
   if (lockstep_ && stats_.ticks > 0 && !frame.extended && !frame.rtr && frame.len == 1 && frame.data[0] == 0 &&
       frame.id == io::kCobHeartbeatBase + cfg_.can.master.master_node_id) {
     ++session_restarts_;
+    if (session_seeds_) mech_.setSensorSeed(cfg_.plant.sensor.seed + static_cast<std::uint64_t>(session_restarts_));
     powerOn();
     ++stats_.frames_received;  // this frame, counted in the new session
   }

@@ -6,7 +6,8 @@
 # second path through the same physics: the plant model in this process, not emulated drives
 # behind six buses) to the printed digits (R to 2e-6, the rest to 2e-4 of their units); without
 # the restart the second session starts from where the first left the platform and its R is off
-# by ~3e-4. Then a rig that does not answer is exit 4, naming the run.
+# by ~3e-4. The same with --repeats 2 against dockhil-vrig --session-seeds. Then a rig that does
+# not answer is exit 4, naming the run.
 # Usage: vcan_calibrate.sh DOCKHIL DOCKHIL_VRIG. Exit 77 (skipped) without vcan.
 set -u
 DOCKHIL=$1
@@ -39,6 +40,36 @@ for a, b in zip(can, loc):
             print(f"run {int(a[0])} {name}: can {x} vs in process {y}"); bad = 1
 sys.exit(bad)
 PY
+# --repeats over CAN (issue 9, calibrating under noise): against dockhil-vrig --session-seeds the
+# n-th session's F/T noise is on sensor.seed + n, as the in-process search's n-th run: two
+# iterations of two repeats (four sessions), each iteration's mean R, its standard error, e_r and
+# e_f equal the in-process calibrate's to the printed digits, and the repeats differ (a standard
+# error > 0; one noise for every session would give 0).
+RARGS=("${ARGS[@]}" --repeats 2)
+vcan_with_rig "$VRIG" "$tmp/rig_r.out" --session-seeds -- \
+  "$DOCKHIL" calibrate "${RARGS[@]}" --backend can --out "$tmp/can_r.yaml" >"$tmp/can_r.out" 2>&1
+cat "$tmp/can_r.out"
+"$DOCKHIL" calibrate "${RARGS[@]}" --out "$tmp/local_r.yaml" >"$tmp/local_r.out" 2>&1
+if /usr/bin/python3 - "$tmp/can_r.out" "$tmp/local_r.out" <<'PY'; then ok "CAN repeats equal the in-process repeats"; else
+import re, sys
+f = r"([\d.]+)"
+row = re.compile(rf"^\s+(\d+)\s+{f}\s+{f}\s+{f}\s+{f}\s+{f} \+- {f}\s+{f} \+- {f}\s*$")
+def runs(path):
+    return [tuple(float(x) for x in m.groups()) for m in map(row.match, open(path)) if m]
+can, loc = runs(sys.argv[1]), runs(sys.argv[2])
+if len(can) != 2 or len(loc) != 2:
+    print(f"want 2 iterations each: can {can}, in process {loc}"); sys.exit(1)
+bad = 0
+names = ("it", "delay ms", "kp", "mean R", "se R", "e_r %", "se %", "e_f %", "se %")
+for a, b in zip(can, loc):
+    if not a[4] > 0.0:
+        print(f"iteration {int(a[0])}: standard error 0 over CAN: the sessions ran on one noise"); bad = 1
+    for name, x, y, tol in zip(names, a, b, (0, 2e-4, 2e-5, 2e-6, 2e-6, 2e-4, 2e-4, 2e-4, 2e-4)):
+        if abs(x - y) > tol:
+            print(f"iteration {int(a[0])} {name}: can {x} vs in process {y}"); bad = 1
+sys.exit(bad)
+PY
+  bad "CAN repeats differ"; cat "$tmp/local_r.out" "$tmp/rig_r.out"; fi
 out=$("$DOCKHIL" calibrate "${ARGS[@]}" --backend can --connect-timeout 1 --out "$tmp/x.yaml" 2>&1)
 rc=$?
 if [ "$rc" -eq 4 ] && grep -q "run 1: no lockstep acknowledgement" <<<"$out"; then ok "no rig: exit 4"; else

@@ -190,6 +190,8 @@ class FtSensorModel {
   /// Newest sample whose availability time is <= t_s.
   [[nodiscard]] FtSample latest(double t_s) const;
   [[nodiscard]] const FtSensorParams& params() const { return params_; }
+  /// The noise generator's seed from the next reset() on (sensor.seed at construction).
+  void setSeed(std::uint64_t seed) { params_.seed = seed; }
 
  private:
   static constexpr int kQueue = 256;
@@ -224,6 +226,8 @@ class PlatformMechanics {
   /// prescribed shape motions count from t_s from then on (GeometricContact::setMotionOrigin).
   /// Real-time safe.
   void restartSensor(double t_s);
+  /// The F/T noise's seed from the next sensor restart on (sensor.seed at construction).
+  void setSensorSeed(std::uint64_t seed) { sensor_.setSeed(seed); }
 
   [[nodiscard]] FtSample sensorSample(double t_s) const { return sensor_.latest(t_s); }
   [[nodiscard]] const Pose& topInBase() const { return top_in_base_; }

@@ -9,7 +9,8 @@
 ///   - the replicated stiffness gain kp until wnc = wn: kp <- kp (wn / wnc)^2 (wnc scales as
 ///     sqrt(kp), seed 002),
 /// until e_r and e_f are within their targets or the iterations run out. Every iteration is
-/// reported. It reads only the runs' metrics, never the plant's parameters. In process (the
+/// reported. On a noisy sensor an iteration is the mean of CalibrateOptions::repeats runs, and a
+/// term within its mean's standard error is not adjusted. It reads only the runs' metrics, never the plant's parameters. In process (the
 /// plant model) or, through CalibrateOptions::run, each run over CAN against dockhil-vrig or the
 /// real rig and its spring device.
 

@@ -120,6 +120,11 @@ class VirtualRig {
   int poll();
   /// Master sessions that restarted the rig (see poll()); not reset by powerOn().
   [[nodiscard]] int sessionRestarts() const { return session_restarts_; }
+  /// On: the F/T noise of the rig's n-th master session (n = sessionRestarts(), 0 the first) is
+  /// seeded with sensor.seed + n, new noise every session as on a real rig (dockhil calibrate
+  /// --repeats: the search's k-th run on sensor.seed + k, as in process). Off (default): every
+  /// session re-seeds with sensor.seed, the same noise each.
+  void setSessionSeeds(bool on) { session_seeds_ = on; }
   /// Lockstep: the newest rig-case request since the last call (io/rig_case.h), its expected
   /// fingerprint in `fingerprint`. The rig itself cannot change its hardware: its owner (dockhil-vrig
   /// with a case list) answers, with io::encodeRigCaseReply on the acknowledgement's bus.
@@ -182,6 +187,7 @@ class VirtualRig {
   double substep_s_ = 1e-4;
   double t_ = 0.0;
   int session_restarts_ = 0;
+  bool session_seeds_ = false;
   bool case_request_ = false;        ///< a rig-case request arrived (takeCaseRequest)
   std::uint32_t case_request_fp_ = 0;
 
