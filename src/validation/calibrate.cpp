@@ -16,18 +16,48 @@ CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinema
   c.compensation.transport_delay_s = delay;
   c.transport_delay_auto = false;
   c.compensation.kp = kp;
-  const RunResult r = o.run ? o.run(c, kin) : runValidation(c, kin, false);
+  const int n = std::max(1, o.repeats);
   CalibrationStep s;
   s.iteration = it;
   s.transport_delay_s = delay;
   s.kp = kp;
-  s.ok = r.metrics.ok && !r.rig_fault;
-  s.failure = r.failure;
-  if (r.metrics.ok) {
-    s.rebound = r.metrics.rebound;
-    s.rebound_error = r.metrics.rebound_error;
-    s.frequency_error = r.metrics.frequency_error;
-    s.wnc_over_wn = r.metrics.wnc_radps / r.metrics.wn_radps;
+  s.repeats = n;
+  s.ok = true;
+  for (int k = 0; k < n; ++k) {
+    // One run: the configuration's seed (as before repeats); N runs: every run of the search the
+    // next seed (iteration it's runs (it - 1) N .. it N - 1).
+    if (n > 1) c.plant.sensor.seed = cfg.plant.sensor.seed + static_cast<std::uint64_t>((it - 1) * n + k);
+    const RunResult r = o.run ? o.run(c, kin) : runValidation(c, kin, false);
+    s.run_seed.push_back(c.plant.sensor.seed);
+    if (!(r.metrics.ok && !r.rig_fault)) {
+      s.ok = false;
+      s.failure = r.failure.empty() ? "no metrics" : r.failure;
+      if (n > 1) s.failure = "repeat " + std::to_string(k + 1) + " (sensor.seed " + std::to_string(c.plant.sensor.seed) + "): " + s.failure;
+      if (!r.metrics.ok) return s;
+    }
+    if (n == 1 && r.metrics.ok) {  // exactly the run's own figures
+      s.rebound = r.metrics.rebound;
+      s.rebound_error = r.metrics.rebound_error;
+      s.frequency_error = r.metrics.frequency_error;
+      s.wnc_over_wn = r.metrics.wnc_radps / r.metrics.wn_radps;
+    }
+    s.run_rebound.push_back(r.metrics.rebound);
+    s.run_wnc_over_wn.push_back(r.metrics.wnc_radps / r.metrics.wn_radps);
+    if (!s.ok) return s;
+  }
+  if (n > 1) {
+    const auto meanSe = [n](const std::vector<double>& v, double& mean, double& se) {
+      mean = 0.0;
+      for (double x : v) mean += x;
+      mean /= n;
+      double ss = 0.0;
+      for (double x : v) ss += (x - mean) * (x - mean);
+      se = std::sqrt(ss / (n - 1) / n);
+    };
+    meanSe(s.run_rebound, s.rebound, s.rebound_se);
+    meanSe(s.run_wnc_over_wn, s.wnc_over_wn, s.wnc_over_wn_se);
+    s.rebound_error = std::abs(s.rebound - 1.0);
+    s.frequency_error = std::abs(s.wnc_over_wn - 1.0);
   }
   return s;
 }
@@ -38,6 +68,10 @@ double score(const CalibrationStep& s, const CalibrateOptions& o) {
 }
 
 }  // namespace
+
+int defaultCalibrationRepeats(const config::RigConfig& cfg) {
+  return cfg.measured_force_noise_N > kCalibrationNoiseThresholdN ? kNoisyCalibrationRepeats : 1;
+}
 
 CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKinematics& kin, const CalibrateOptions& o,
                             const std::function<void(const CalibrationStep&)>& report) {
@@ -54,8 +88,21 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
     if (report) report(s);
     if (res.steps.size() == 1 || score(s, o) < score(res.best, o)) res.best = s;
   };
+  // With repeats: the runs' spread pooled over the iterations so far (the noise's spread does
+  // not depend on the parameters; four runs alone estimate it to +- 40 %).
+  double ss_r = 0.0, ss_w = 0.0;
+  int dof = 0;
   for (int it = 1; it <= o.max_iterations; ++it) {
-    const CalibrationStep s = runOnce(cfg, kin, it, delay, kp, o);
+    CalibrationStep s = runOnce(cfg, kin, it, delay, kp, o);
+    if (s.ok && s.repeats > 1) {
+      for (std::size_t k = 0; k < s.run_rebound.size(); ++k) {
+        ss_r += (s.run_rebound[k] - s.rebound) * (s.run_rebound[k] - s.rebound);
+        ss_w += (s.run_wnc_over_wn[k] - s.wnc_over_wn) * (s.run_wnc_over_wn[k] - s.wnc_over_wn);
+      }
+      dof += s.repeats - 1;
+      s.rebound_se = std::sqrt(ss_r / dof / s.repeats);
+      s.wnc_over_wn_se = std::sqrt(ss_w / dof / s.repeats);
+    }
     consider(s);
     if (!s.ok) {
       if (it == 1) {
@@ -72,19 +119,33 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
       res.converged = true;
       break;
     }
+    // With repeats: a target the mean misses by less than its standard error cannot be told
+    // from the noise; adjusting for it would fit the repeats' noise. Such a term is held, and the
+    // search stops when both are.
+    const bool noisy = s.repeats > 1;
+    const bool r_done = noisy && (s.rebound_error <= o.target_rebound_error || s.rebound_error <= s.rebound_se);
+    const bool f_done = noisy && (!o.adjust_kp || s.frequency_error <= o.target_frequency_error ||
+                                  s.frequency_error <= s.wnc_over_wn_se);
+    if (r_done && f_done) {
+      res.noise_limited = true;
+      break;
+    }
     const double f = s.rebound - 1.0;
     double slope = -40.0;
     if (have_prev && std::abs(delay - prev_d) > 1e-7) {
       const double sec = (f - prev_f) / (delay - prev_d);
-      if (sec < 0.0 && std::isfinite(sec)) slope = sec;  // keep the physical sign
+      // Keep the physical sign; with repeats only a change of R larger than the noise of the
+      // difference of two means (2 sqrt(2) standard errors) is a slope.
+      if (sec < 0.0 && std::isfinite(sec) && (!noisy || std::abs(f - prev_f) > 2.0 * std::sqrt(2.0) * s.rebound_se))
+        slope = sec;
     }
     prev_d = delay;
     prev_f = f;
     have_prev = true;
-    double next = delay - f / slope;
+    double next = r_done ? delay : delay - f / slope;
     next = std::clamp(next, lo, hi);
     // wnc ~ sqrt(kp): kp (wn / wnc)^2 puts wnc on wn, bounded to +-20 % per step.
-    if (o.adjust_kp && s.frequency_error > o.target_frequency_error && s.wnc_over_wn > 0.0) {
+    if (o.adjust_kp && !f_done && s.frequency_error > o.target_frequency_error && s.wnc_over_wn > 0.0) {
       kp *= std::clamp(1.0 / (s.wnc_over_wn * s.wnc_over_wn), 0.8, 1.2);
       have_prev = false;  // a new kp moves R too: the secant restarts from the default slope
     }
@@ -96,19 +157,28 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
 }
 
 std::string calibrationYaml(const CalibrationResult& r, const config::RigConfig& cfg, const std::string& base_config) {
+  std::size_t runs = 0;
+  for (const auto& s : r.steps) runs += s.run_seed.size();
+  const int n = r.best.repeats;
+  char repeats[256] = "";
+  if (n > 1)
+    std::snprintf(repeats, sizeof repeats, "# Each iteration the mean of %d runs (new sensor noise each): R +- %.6f, wnc/wn +- %.6f (standard errors)%s.\n",
+                  n, r.best.rebound_se, r.best.wnc_over_wn_se,
+                  r.noise_limited ? "; stopped where the remaining adjustment was below the standard error" : "");
   char buf[2048];
   std::snprintf(buf, sizeof buf,
                 "# The compensation as `dockhil calibrate` left it: %zu runs of the collision-rebound\n"
                 "# experiment, best e_r %.4f %%, e_f %.4f %% (R %.6f), %s.\n"
+                "%s"
                 "# Started from %s: transport delay %.4f ms, kp %.4f.\n"
                 "# dockhil-calibrate: runs %zu, targets_met %s\n"
                 "include: %s\n"
                 "compensation:\n"
                 "  transport_delay_s: %.7f\n"
                 "  kp: %.6f\n",
-                r.steps.size(), 100 * r.best.rebound_error, 100 * r.best.frequency_error, r.best.rebound,
-                r.converged ? "targets met" : "targets NOT met", cfg.file.c_str(), cfg.compensation.transport_delay_s * 1e3,
-                cfg.compensation.kp, r.steps.size(), r.converged ? "yes" : "no", base_config.c_str(), r.transport_delay_s, r.kp);
+                runs, 100 * r.best.rebound_error, 100 * r.best.frequency_error, r.best.rebound,
+                r.converged ? "targets met" : "targets NOT met", repeats, cfg.file.c_str(), cfg.compensation.transport_delay_s * 1e3,
+                cfg.compensation.kp, runs, r.converged ? "yes" : "no", base_config.c_str(), r.transport_delay_s, r.kp);
   return buf;
 }
 
@@ -171,8 +241,10 @@ JointStep evaluateJoint(const std::vector<CalibrationCase>& cases, const Calibra
 
 }  // namespace
 
-JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases, const CalibrateOptions& o,
+JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases, const CalibrateOptions& options,
                                       const std::function<void(const JointStep&)>& report) {
+  CalibrateOptions o = options;
+  o.repeats = 1;  // the cases' own seeds (repeats are the single-case search's)
   JointCalibrationResult res;
   if (cases.empty()) {
     res.error = "no cases";
