@@ -124,13 +124,20 @@ class ScenarioSink final : public exec::TelemetrySink {
     // run ends after it).
     const bool running = ex_ != nullptr ? ex_->commandState() == exec::State::kRunning
                                         : telemetry::textView(s.state.name) == "running";
-    const bool stopping = ex_ != nullptr ? ex_->commandState() == exec::State::kStopping
-                                         : telemetry::textView(s.state.name) == "stopping";
+    bool stopping = ex_ != nullptr ? ex_->commandState() == exec::State::kStopping
+                                   : telemetry::textView(s.state.name) == "stopping";
+    // The tick that latches a fault sent no command, but its F/T sample was read and is in the
+    // record: it belongs to the run (or the stop) it ended, often with the largest force of all.
+    const bool fault_tick = ex_ != nullptr && ex_->commandState() == exec::State::kFault;
+    const bool ends_run = fault_tick && last_tick_ == TickKind::kRun;
+    const bool ends_stop = fault_tick && last_tick_ == TickKind::kStop;
+    last_tick_ = running ? TickKind::kRun : stopping ? TickKind::kStop : TickKind::kOther;
+    stopping = stopping || ends_stop;
     if (stopping && t0_ >= 0.0) {
       onStopTick(s);
       return;
     }
-    if (!running) return;
+    if (!running && !ends_run) return;
     if (t0_ < 0.0) t0_ = s.t_s;
     const double t = s.t_s - t0_;
     const Vec3 f(s.wrench.force_N[0], s.wrench.force_N[1], s.wrench.force_N[2]);
@@ -302,6 +309,8 @@ class ScenarioSink final : public exec::TelemetrySink {
   exec::Executive* ex_ = nullptr;
   bool stop_requested_ = false;
   bool home_seen_ = false;
+  enum class TickKind { kOther, kRun, kStop };
+  TickKind last_tick_ = TickKind::kOther;  ///< what the previous tick was (a fault tick ends it)
   double gap_at_home_ = 0.0;
   std::size_t stop_capacity_ = 0;  ///< ticks reserved in every stop series
   double t0_ = -1.0;

@@ -415,6 +415,34 @@ TEST(Scenario, TheMountedMechanismsInTheInterferenceCheckLeaveTheDockingRunAlone
   EXPECT_NE(stopped.failure.find(want.str()), std::string::npos) << stopped.failure;
 }
 
+// The tick that latches a fault sends no command, but its F/T sample was read: it belongs to the
+// run it ends. Seed 000 frontal stops on the leg velocity at the impact; the force measured on
+// that tick is the impact's, and the plant's own contact force (the truth series, which the
+// executive never reads) is the reference: the sensor's sample on the fault tick is the true
+// force one period earlier (the reference sensor's 1 ms latency), within the sensor's noise.
+// Before, the tick was dropped and the run reported a peak of 0.1 N.
+TEST(Scenario, TheForceMeasuredOnTheFaultTickIsInTheRunsFigures) {
+  ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_frontal.yaml");
+  const model::StewartGeometry g = resolveScenario(spec);
+  const model::StewartKinematics kin(g);
+  const ScenarioResult r = runScenario(spec, kin, true);
+  ASSERT_NE(r.failure.find("leg_velocity"), std::string::npos) << r.failure;
+  const auto& ser = r.series;
+  const std::size_t n = ser.wrench.size();
+  ASSERT_GE(n, 3u);
+  ASSERT_EQ(ser.true_force_N.size(), n);
+  const auto norm3 = [](const auto& v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); };
+  const double measured_last = norm3(ser.wrench[n - 1]);
+  const double true_before = norm3(ser.true_force_N[n - 2]);
+  EXPECT_GT(true_before, 10.0);  // the impact had begun a tick before the fault
+  EXPECT_NEAR(measured_last, true_before, 0.5);
+  double largest = 0.0;
+  for (const auto& w : ser.wrench) largest = std::max(largest, norm3(w));
+  EXPECT_DOUBLE_EQ(r.quantities.at("peak_contact_force_N"), largest);
+  EXPECT_NEAR(r.quantities.at("peak_contact_force_N"), true_before, 0.5);
+  EXPECT_GE(r.quantities.at("peak_true_contact_force_N"), norm3(ser.true_force_N[n - 1]));
+}
+
 TEST(Scenario, ShippedScenarioFilesLoad) {
   for (const char* name : {"seed001_condition1", "seed001_condition2", "seed001_condition3", "seed001_condition4",
                            "seed000_frontal", "seed000_oblique"}) {

@@ -88,7 +88,7 @@ struct WrenchSample {
   std::array<double, 3> torque_Nm{};
   std::int64_t sensor_counter = 0;         ///< the sensor's sample counter
   std::uint8_t status = 0;                 ///< the sensor's status byte
-  bool stale = false;                      ///< no new sample this tick (previous one held)
+  bool stale = false;                      ///< the sample is invalid or older than the supervisor's stale_after periods (a held sample within them is not stale)
   bool saturated = false;                  ///< an axis at its measuring range
 };
 
