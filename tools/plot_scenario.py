@@ -35,15 +35,17 @@ def plot_one(r, out_dir):
     """One scenario's PNG in out_dir; returns its path."""
     s = r["series"]
     lab = series_labels(r)
-    t = np.array(s["t_s"])
-    w = np.array(s["wrench_in_A"])
-    pose = np.array(s["relative_pose"])
-    legs = np.array(s["leg_m"])
-    targets = np.array(s["leg_target_m"])
+    # dtype=float: a value the JSON has as null (NaN: e.g. the leg targets of the tick that
+    # latched a fault, which sent none) becomes NaN, a gap in the line.
+    t = np.array(s["t_s"], dtype=float)
+    w = np.array(s["wrench_in_A"], dtype=float)
+    pose = np.array(s["relative_pose"], dtype=float)
+    legs = np.array(s["leg_m"], dtype=float)
+    targets = np.array(s["leg_target_m"], dtype=float)
     fig, (ax_f, ax_p, ax_a, ax_l) = plt.subplots(4, 1, sharex=True, figsize=(9, 11))
     for k, name in enumerate(("Fx", "Fy", "Fz")):
         ax_f.plot(t, w[:, k], lw=1, label=lab["component"].format(name))
-    true_f = np.array(s.get("true_force_N") or [])
+    true_f = np.array(s.get("true_force_N") or [], dtype=float)
     if true_f.size and lab["truth"] is not None:
         ax_f.plot(t, np.linalg.norm(true_f, axis=1), "k:", lw=1, label=lab["truth"])
     ax_f.plot(t, np.linalg.norm(w[:, :3], axis=1), "k-", lw=0.8, label=lab["norm"])
