@@ -54,6 +54,15 @@ TEST(Calibrate, FindsThePlantsTransportDelayFromAMisModelledStart) {
 namespace dockhil::validation {
 namespace {
 
+/// A configuration with its platform loaded and the mounting resolved, as the programs load one.
+std::pair<config::RigConfig, model::StewartGeometry> loadWithPlatform(const std::string& file,
+                                                                      const std::vector<std::string>& overrides) {
+  config::RigConfig cfg = config::loadRigConfig(file, overrides);
+  const model::StewartGeometry geo = config::loadPlatform(cfg);
+  config::resolveMounting(cfg, geo);
+  return {cfg, geo};
+}
+
 // Joint calibration (item 3 of issue 9): from an S(s) mis-modelled in frequency and damping
 // (13.5 Hz, 0.6 against the plant's 15 Hz, 0.7: R 1.018, e_f 1.1 %), one delay and one S(s) fitted
 // on two contact stiffnesses meet the targets on both, and on a case it never ran (a 600 kg
@@ -65,10 +74,7 @@ TEST(Calibrate, AJointFitOverTwoStiffnessesHoldsOnACaseItDidNotRun) {
   auto load = [&](std::vector<std::string> extra) {
     std::vector<std::string> ov = start;
     ov.insert(ov.end(), extra.begin(), extra.end());
-    config::RigConfig cfg = config::loadRigConfig(ref, ov);
-    const model::StewartGeometry geo = config::loadPlatform(cfg);
-    config::resolveMounting(cfg, geo);
-    return std::make_pair(cfg, geo);
+    return loadWithPlatform(ref, ov);
   };
   const auto [c0, geo] = load({});
   const auto c1 = load({"contact.stiffness_N_per_m=5e4"}).first;
@@ -125,12 +131,7 @@ TEST(Calibrate, ANoisySensorIsIdentifiedCalibratedAndRunWithThePredictorsEstimat
   const std::vector<std::string> noisy{"sensor.noise_force_N=0.5"};
   const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_calibrate";
   std::filesystem::create_directories(dir);
-  auto load = [](const std::string& file, const std::vector<std::string>& ov) {
-    config::RigConfig cfg = config::loadRigConfig(file, ov);
-    const model::StewartGeometry geo = config::loadPlatform(cfg);
-    config::resolveMounting(cfg, geo);
-    return std::make_pair(cfg, geo);
-  };
+  const auto load = loadWithPlatform;
   const auto [rig, geo] = load(preset, noisy);
   const model::StewartKinematics kin(geo);
   for (const bool estimator : {true, false}) {
@@ -194,10 +195,7 @@ TEST(Calibrate, AJointFitTunesTheLostMotionTransitionWithinTheLoadersBounds) {
   auto load = [&](const std::string& file, std::vector<std::string> extra) {
     std::vector<std::string> ov = file == ref ? start : std::vector<std::string>{"scenario.duration_s=0.9"};
     ov.insert(ov.end(), extra.begin(), extra.end());
-    config::RigConfig cfg = config::loadRigConfig(file, ov);
-    const model::StewartGeometry geo = config::loadPlatform(cfg);
-    config::resolveMounting(cfg, geo);
-    return std::make_pair(cfg, geo);
+    return loadWithPlatform(file, ov);
   };
   const auto [c0, geo] = load(ref, {});
   const auto c1 = load(ref, {"contact.stiffness_N_per_m=5e5"}).first;
@@ -396,12 +394,7 @@ TEST(Calibrate, RepeatsOnANoisySensorCalibrateCloserToTheNoiseFreeRig) {
   const std::string preset = std::string(DOCKHIL_SOURCE_DIR) + "/config/presets/realistic.yaml";
   const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_calibrate";
   std::filesystem::create_directories(dir);
-  auto load = [](const std::string& file, const std::vector<std::string>& ov) {
-    config::RigConfig cfg = config::loadRigConfig(file, ov);
-    const model::StewartGeometry geo = config::loadPlatform(cfg);
-    config::resolveMounting(cfg, geo);
-    return std::make_pair(cfg, geo);
-  };
+  const auto load = loadWithPlatform;
   const auto [rig, geo] = load(preset, {"sensor.noise_force_N=0.5"});
   const model::StewartKinematics kin(geo);
   const ident::IdentifyResult id = ident::runIdentification(rig, kin, ident::IdentifyOptions{});

@@ -122,6 +122,15 @@ Pose sampleWorkspace(std::mt19937& rng, const Pose& home) {
   return makePose(t, r, home);
 }
 
+/// The reference anchors with unlimited stroke, so that only the singularity check can fire.
+StewartGeometry unlimitedStroke(StewartGeometry g) {
+  for (LegGeometry& leg : g.legs) {
+    leg.min_length_m = 0.0;
+    leg.max_length_m = 100.0;
+  }
+  return g;
+}
+
 // ===================================== URDF loader ===========================================
 
 TEST(StewartUrdf, ReferenceLoadsWithPublishedNumbers) {
@@ -761,12 +770,7 @@ TEST(StewartKinematics, TheCachedConditionBoundGivesTheExactVerdict) {
   singular = in_stroke = 0;
   for (int i = 0; i < 500; ++i) checkAll(sampleWorkspace(rng, g.home_top_in_base), "jump", i);
   EXPECT_EQ(singular, 2 * in_stroke);
-  StewartGeometry wide = g;
-  for (LegGeometry& leg : wide.legs) {
-    leg.min_length_m = 0.0;
-    leg.max_length_m = 100.0;
-  }
-  const StewartKinematics kw(wide);
+  const StewartKinematics kw(unlimitedStroke(g));
   ConditionCache cache;
   LegVector legs;
   for (int deg = 0; deg <= 90; ++deg) {
@@ -785,12 +789,7 @@ TEST(StewartKinematics, TheCachedConditionBoundGivesTheExactVerdict) {
 TEST(StewartKinematics, ACacheWhereWeylIsTightNeverPassesAPoseAboveTheLimit) {
   // Poses approaching the Fichter singularity (yaw towards 90 deg, unlimited stroke), where the
   // smallest singular value falls away from the others: there s5 >> s6 and the case bites.
-  StewartGeometry wide = referenceGeometry();
-  for (LegGeometry& leg : wide.legs) {
-    leg.min_length_m = 0.0;
-    leg.max_length_m = 100.0;
-  }
-  const StewartKinematics k(wide);
+  const StewartKinematics k(unlimitedStroke(referenceGeometry()));
   std::mt19937 rng(79);
   std::uniform_real_distribution<double> yaw_deg(60.0, 89.9), height(0.9, 1.4), small(-0.02, 0.02);
   int discriminating = 0;
@@ -933,12 +932,7 @@ TEST(StewartKinematics, CheckLegsOrderAndKinds) {
 
 TEST(StewartKinematics, SingularPosesAreDetected) {
   // Same anchors with unlimited stroke so only the singularity check can fire.
-  StewartGeometry wide = referenceGeometry();
-  for (LegGeometry& leg : wide.legs) {
-    leg.min_length_m = 0.0;
-    leg.max_length_m = 100.0;
-  }
-  const StewartKinematics k(wide);
+  const StewartKinematics k(unlimitedStroke(referenceGeometry()));
   // Fichter (1986): a 6-6 platform with semi-regular hexagons is singular when the top is turned
   // by +-90 deg about the vertical axis, at any height.
   for (const double h : {0.9, 1.1, 1.4}) {
