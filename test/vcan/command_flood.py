@@ -4,6 +4,7 @@ flood case of test/vcan/daemon_faults_e2e.sh).
 
     command_flood.py --types DIR --key FILE --rig-id ID --out FILE [--url URL]
                      [--channel DOCKHIL_COMMAND] [--count N] [--valid] [--while-pid PID] [--go-file F]
+                     [--stop-file F]
 
 With --valid, first one validly signed `tare` (HMAC-SHA256 by Python's hmac over the canonical
 bytes of lcmtypes/command_t.lcm; the daemon accepts it and ignores it while running), then its
@@ -20,7 +21,8 @@ exact bytes again as replays. Then N messages cycling through these kinds:
   junk         random bytes, no fingerprint
 
 --go-file F waits (up to 2 min) for F to exist before the first message, so that the flood
-starts without Python's start-up time. --while-pid PID stops the flood once that process is gone (the daemon ended). Writes
+starts without Python's start-up time. --stop-file F stops it once F exists (the daemon left
+running, and still counts what is in flight); --while-pid PID once that process is gone (the daemon ended). Writes
 {"sent": N_total, "by_kind": {...}, "valid": 0|1} to --out when done. Pacing: one
 message every --interval s (default 4 ms: 250 a second, where an operator sends one; faster
 only slows the software-emulated guest down, not the daemon's command thread).
@@ -58,6 +60,7 @@ def main():
     ap.add_argument("--interval", type=float, default=0.004, help="seconds between messages")
     ap.add_argument("--while-pid", type=int, help="stop early once this process is gone")
     ap.add_argument("--go-file", help="start once this file exists (Python and LCM are ready by then)")
+    ap.add_argument("--stop-file", help="stop once this file exists (checked every 16 messages)")
     a = ap.parse_args()
     sys.path.insert(0, a.types)
     from dockhil_lcm import command_t  # noqa: E402  (generated)
@@ -100,7 +103,8 @@ def main():
     if valid is not None:
         kinds.append("replay")
     for i in range(a.count):
-        if a.while_pid and i % 16 == 0 and not os.path.exists(f"/proc/{a.while_pid}"):
+        if i % 16 == 0 and ((a.while_pid and not os.path.exists(f"/proc/{a.while_pid}")) or
+                            (a.stop_file and os.path.exists(a.stop_file))):
             break
         kind = kinds[i % len(kinds)]
         counter = 1000 + i

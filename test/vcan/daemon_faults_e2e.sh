@@ -244,13 +244,14 @@ fi
 
 # ---- 4. a command flood ----------------------------------------------------------------------
 # flood NAME PATTERN [--valid]: started with the session, the flood begins once the daemon's log
-# has PATTERN and goes on until the daemon has gone. With --valid it must begin while running (its
+# has PATTERN and goes on until $tmp/NAME.stop exists or the daemon has gone. With --valid it must begin while running (its
 # valid tare is ignored then, and would re-tare before); a flood of refused commands alone may
 # begin as soon as the daemon is up (every tick counts what its listener refused, in any state).
 flood() {
-  rm -f "$tmp/$1.go" "$tmp/$1.flood.json"
+  rm -f "$tmp/$1.go" "$tmp/$1.stop" "$tmp/$1.flood.json"
   "$PY" test/vcan/command_flood.py --types "$TYPES" --key "$tmp/key" --rig-id virtual-rig --url "$URL" \
-    --count "${FLOOD_COUNT:-20000}" --while-pid "$sdpid" --go-file "$tmp/$1.go" --out "$tmp/$1.flood.json" "${@:3}" \
+    --count "${FLOOD_COUNT:-20000}" --while-pid "$sdpid" --go-file "$tmp/$1.go" --stop-file "$tmp/$1.stop" \
+    --out "$tmp/$1.flood.json" "${@:3}" \
     >"$tmp/$1.flood.out" 2>&1 &
   fpid=$!
   pids+=($fpid)
@@ -265,6 +266,11 @@ case_flood() {
 need_ref
 session_start flood "${RUN[@]}" --log "$tmp/flood.lcmlog"
 flood flood "armed -> running" --valid
+# The flood ends when the run does: the daemon goes on counting what is in flight while it stops
+# (seconds), so what was sent and not received is what UDP dropped, not what came after the
+# daemon's exit (a loaded CI guest took ~1 s to exit: 178 of 2848 uncounted).
+wait_running "$tmp/flood.out" "$sdpid" 300 "running -> stopping"
+touch "$tmp/flood.stop"
 session_end
 check_flood flood
 if [ "$src" -eq 0 ] && "$PY" - "$tmp/ref.json" "$tmp/flood.json" "$tmp/flood.flood.json" "$tmp/flood.lcmlog" "$TYPES" <<'EOF'
