@@ -156,6 +156,15 @@ double parseSeconds(const std::string& flag, const std::string& text, bool allow
   return x;
 }
 
+long parseWholeNumber(const std::string& flag, const std::string& text, long lo, long hi, const char* of) {
+  char* end = nullptr;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (end == text.c_str() || *end != '\0' || v < lo || v > hi)
+    throw UsageError(flag + " needs a whole number" + of + " from " + std::to_string(lo) + " to " + std::to_string(hi) +
+                     ", not '" + text + "'");
+  return v;
+}
+
 LoadedRig loadRig(const std::string& path, const std::vector<std::string>& overrides) {
   LoadedRig r;
   r.cfg = config::loadRigConfig(resolveConfig(path), overrides);

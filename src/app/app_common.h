@@ -32,6 +32,9 @@ bool rigFlag(const std::string& arg, int& i, int argc, char** argv, std::string&
              std::vector<std::string>& overrides);
 /// A number of seconds (> 0, or >= 0 with allow_zero); UsageError naming the flag otherwise.
 double parseSeconds(const std::string& flag, const std::string& text, bool allow_zero = false);
+/// A whole number in [lo, hi]; UsageError "FLAG needs a whole number<of> from LO to HI, not 'TEXT'"
+/// otherwise (`of`: e.g. " of runs").
+long parseWholeNumber(const std::string& flag, const std::string& text, long lo, long hi, const char* of = "");
 
 /// The places a program looks for its rig configuration when --config is not given, in order
 /// (docs/install.md): $DOCKHIL_CONFIG when set; in a build tree, the checkout's

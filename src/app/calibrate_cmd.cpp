@@ -214,19 +214,9 @@ int runCalibrateCommand(int argc, char** argv) {
     } else if (a == "--target-ef") {
       o.target_frequency_error = percent("--target-ef", value("--target-ef"));
     } else if (a == "--iterations") {
-      const std::string n = value("--iterations");
-      char* end = nullptr;
-      const long v = std::strtol(n.c_str(), &end, 10);
-      if (end == n.c_str() || *end != '\0' || v < 1 || v > 200)
-        throw UsageError("--iterations needs a whole number from 1 to 200, not '" + n + "'");
-      o.max_iterations = static_cast<int>(v);
+      o.max_iterations = static_cast<int>(parseWholeNumber("--iterations", value("--iterations"), 1, 200));
     } else if (a == "--repeats") {
-      const std::string n = value("--repeats");
-      char* end = nullptr;
-      const long v = std::strtol(n.c_str(), &end, 10);
-      if (end == n.c_str() || *end != '\0' || v < 1 || v > 100)
-        throw UsageError("--repeats needs a whole number from 1 to 100, not '" + n + "'");
-      repeats = static_cast<int>(v);
+      repeats = static_cast<int>(parseWholeNumber("--repeats", value("--repeats"), 1, 100));
     } else if (a == "--case") {
       case_specs.push_back(value("--case"));
       if (case_specs.back().find('=') == std::string::npos)

@@ -101,12 +101,7 @@ Options parseValidate(int argc, char** argv) {
     } else if (a == "--sweep") {
       o.sweep = true;
     } else if (a == "--repeat") {
-      const std::string n = value("--repeat");
-      char* end = nullptr;
-      const long v = std::strtol(n.c_str(), &end, 10);
-      if (end == n.c_str() || *end != '\0' || v < 2 || v > 100000)
-        throw UsageError("--repeat needs a whole number of runs from 2 to 100000, not '" + n + "'");
-      o.repeat = v;
+      o.repeat = dockhil::app::parseWholeNumber("--repeat", value("--repeat"), 2, 100000, " of runs");
     } else if (a == "--no-series") {
       o.series = false;
     } else if (a == "--backend") {
