@@ -4,7 +4,7 @@ flood case of test/vcan/daemon_faults_e2e.sh).
 
     command_flood.py --types DIR --key FILE --rig-id ID --out FILE [--url URL]
                      [--channel DOCKHIL_COMMAND] [--count N] [--valid] [--while-pid PID] [--go-file F]
-                     [--stop-file F]
+                     [--stop-file F] [--ready-file F]
 
 With --valid, first one validly signed `tare` (HMAC-SHA256 by Python's hmac over the canonical
 bytes of lcmtypes/command_t.lcm; the daemon accepts it and ignores it while running), then its
@@ -22,7 +22,9 @@ exact bytes again as replays. Then N messages cycling through these kinds:
 
 --go-file F waits (up to 2 min) for F to exist before the first message, so that the flood
 starts without Python's start-up time. --stop-file F stops it once F exists (the daemon left
-running, and still counts what is in flight); --while-pid PID once that process is gone (the daemon ended). Writes
+running, and still counts what is in flight); --while-pid PID once that process is gone (the daemon ended).
+--ready-file F is written once the first message has gone out: a caller can start the daemon
+into a flood already under way (nothing then depends on how fast a loaded guest starts Python). Writes
 {"sent": N_total, "by_kind": {...}, "valid": 0|1} to --out when done. Pacing: one
 message every --interval s (default 4 ms: 250 a second, where an operator sends one; faster
 only slows the software-emulated guest down, not the daemon's command thread).
@@ -61,6 +63,7 @@ def main():
     ap.add_argument("--while-pid", type=int, help="stop early once this process is gone")
     ap.add_argument("--go-file", help="start once this file exists (Python and LCM are ready by then)")
     ap.add_argument("--stop-file", help="stop once this file exists (checked every 16 messages)")
+    ap.add_argument("--ready-file", help="written once the first message has been published")
     a = ap.parse_args()
     sys.path.insert(0, a.types)
     from dockhil_lcm import command_t  # noqa: E402  (generated)
@@ -87,6 +90,10 @@ def main():
         lc.publish(a.channel, data)
         by_kind[kind] = by_kind.get(kind, 0) + 1
         sent += 1
+        if sent == 1 and a.ready_file:
+            with open(a.ready_file + ".tmp", "w") as f:
+                f.write("1\n")
+            os.replace(a.ready_file + ".tmp", a.ready_file)
         time.sleep(a.interval)
 
     if a.go_file:

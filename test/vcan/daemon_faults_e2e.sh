@@ -307,11 +307,25 @@ fi
 }
 
 # The same flood while a drive faults (EMCY at 1.5 s of rig time, 0.7 s into the run): the fault
-# is not crowded out. The flood begins at homing, so that it is under way when the drive faults.
+# is not crowded out. The daemon starts into a flood already under way (refused commands are
+# counted in every state), so that the flood is on when the drive faults however slowly a loaded
+# guest starts Python: begun at `connect -> home`, a CI run's first message came 55 ms after the
+# fault (lockstep rig time outran the poll of the log).
 case_flood_fault() {
+rm -f "$tmp/flood_fault.stop" "$tmp/flood_fault.ready" "$tmp/flood_fault.flood.json"
+"$PY" test/vcan/command_flood.py --types "$TYPES" --key "$tmp/key" --rig-id virtual-rig --url "$URL" \
+  --count "${FLOOD_COUNT:-20000}" --ready-file "$tmp/flood_fault.ready" --stop-file "$tmp/flood_fault.stop" \
+  --out "$tmp/flood_fault.flood.json" >"$tmp/flood_fault.flood.out" 2>&1 &
+fpid=$!
+pids+=($fpid)
+for _ in $(seq 1 1200); do
+  [ -e "$tmp/flood_fault.ready" ] || ! kill -0 "$fpid" 2>/dev/null && break
+  sleep 0.1
+done
+[ -e "$tmp/flood_fault.ready" ] || bad "flood_fault: the flood never began: $(cat "$tmp/flood_fault.flood.out")"
 session_start flood_fault --fault drive-emcy@1.5:3 -- --log "$tmp/flood_fault.lcmlog" --exit-on-fault
-flood flood_fault "connect -> home"
 session_end
+touch "$tmp/flood_fault.stop"
 check_flood flood_fault
 if [ "$src" -eq 4 ] && "$PY" - "$tmp/flood_fault.json" "$tmp/flood_fault.flood.json" "$tmp/flood_fault.lcmlog" "$TYPES" <<'EOF'
 import json, struct, sys
