@@ -428,10 +428,14 @@ bool Executive::acceptTopCommand(const model::Pose& top_in_base, const char* who
     return false;
   }
   if (!safety_.checkClearance(t_, top_in_base)) return false;
+  pushTopCommand(top_in_base);
+  return true;
+}
+
+void Executive::pushTopCommand(const model::Pose& top_in_base) {
   prev2_top_cmd_ = prev_top_cmd_;
   prev_top_cmd_ = last_top_cmd_;
   last_top_cmd_ = top_in_base;
-  return true;
 }
 
 void Executive::stepState(const rig::RigInput& in) {
@@ -607,9 +611,7 @@ void Executive::stepState(const rig::RigInput& in) {
       }
       if (!safety_.observe(t_, out.wrench_in_A, out.relative.P_in_A)) return;
       if (!safety_.checkClearance(t_, out.top_in_base_command)) return;
-      prev2_top_cmd_ = prev_top_cmd_;
-      prev_top_cmd_ = last_top_cmd_;
-      last_top_cmd_ = out.top_in_base_command;
+      pushTopCommand(out.top_in_base_command);
       if (!commandLegs(out.leg_targets_m)) return;
       if (t_ - summary_.run_started_s >= run_s_ - 1e-9) {
         summary_.run_ended_s = t_;

@@ -230,6 +230,8 @@ class Executive {
   /// workspace: a fault "workspace: <who> <what> refused: ..."; the clearance); false once
   /// faulted, else it becomes the last commanded pose.
   bool acceptTopCommand(const model::Pose& top_in_base, const char* who, const char* what);
+  /// The commanded top pose's history (last, one and two ticks earlier) moved on by one tick.
+  void pushTopCommand(const model::Pose& top_in_base);
   bool commandLegs(const model::LegVector& targets);
   void fillRecord(const rig::RigInput& in);
 
