@@ -374,8 +374,10 @@ int run(const Options& o) {
       }
     }
     // Lockstep with a silent master (killed, hung): the rig clock goes on in real time, as a real
-    // rig's does, so that the drives' heartbeat consumers can act (--free-after-idle).
-    if (lockstep && !went_free && o.free_after_idle_s > 0.0 && watch.anyEnabled() &&
+    // rig's does, so that the drives' heartbeat consumers can act (--free-after-idle). Only when
+    // this poll found no frame waiting: a guest that stalled for longer than S (the master alive,
+    // its frames queued) takes them first instead of going free under a live master.
+    if (lockstep && !went_free && n == 0 && o.free_after_idle_s > 0.0 && watch.anyEnabled() &&
         now - last_frame > o.free_after_idle_s) {
       went_free = true;
       free_wall0 = now;

@@ -124,7 +124,7 @@ EOF
   then
     ok "sigkill: every drive stopped on its heartbeat consumer in time, legs inside the stroke"
   else
-    bad "sigkill: the drives' report"; cat "$tmp/kill.vrig.out"
+    bad "sigkill: the drives' report"; cat "$tmp/kill.vrig.out" "$tmp/kill.vrig.json"; tail -5 "$tmp/kill.out"
   fi
 else
   bad "sigkill: dockhild never reached running"; tail -20 "$tmp/kill.out"
