@@ -169,6 +169,26 @@ contact::GeometricContactParams readGeometricContact(Reader& c, const std::strin
                       " and buffer.mass_kg " + num(p.active.buffer.mass_kg) +
                       " kg: raise buffer.mass_kg or soften the contact law");
   }
+  if (c.has("mount")) {
+    // The active mechanism's six-axis compliant mount on the F/T sensor (contact::CompliantMount).
+    Reader m = c.child("mount");
+    contact::CompliantMountParams& mp = p.mount;
+    mp.enabled = true;
+    if (m.has("frame")) mp.frame_in_A = m.pose("frame");
+    mp.stiffness_N_per_m = m.vec3("stiffness_N_per_m", Range::positive());
+    mp.stiffness_Nm_per_rad = m.vec3("stiffness_Nm_per_rad", Range::positive());
+    mp.damping_Ns_per_m = m.has("damping_Ns_per_m") ? m.vec3("damping_Ns_per_m", Range::nonNegative()) : model::Vec3::Zero();
+    mp.damping_Nms_per_rad =
+        m.has("damping_Nms_per_rad") ? m.vec3("damping_Nms_per_rad", Range::nonNegative()) : model::Vec3::Zero();
+    mp.mass_kg = m.number("mass_kg", Range::positive());
+    mp.inertia_kgm2 = m.vec3("inertia_kgm2", Range::positive());
+    try {
+      const contact::CompliantMount check(mp);
+    } catch (const contact::ContactError& e) {
+      m.fail("inertia_kgm2", e.what());
+    }
+    m.finish();
+  }
   p.merge_angle_rad = c.numberOr("merge_angle_rad", p.merge_angle_rad, Range::closed(0.0, 1.5));
   p.distance_query = c.has("distance_query") ? c.boolean("distance_query") : true;
   try {

@@ -7,7 +7,7 @@ add_library(dockhil_contact_fcl INTERFACE)
 target_include_directories(dockhil_contact_fcl INTERFACE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(dockhil_contact_fcl INTERFACE fcl)
 
-add_library(dockhil_contact geometric_contact.cpp mesh_io.cpp capture_latch.cpp interference_standin.cpp)
+add_library(dockhil_contact geometric_contact.cpp mesh_io.cpp capture_latch.cpp compliant_mount.cpp interference_standin.cpp)
 add_library(dockhil::contact ALIAS dockhil_contact)
 target_include_directories(dockhil_contact PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_include_directories(dockhil_contact SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})

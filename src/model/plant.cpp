@@ -320,6 +320,7 @@ PlatformMechanics::PlatformMechanics(const PlantParams& params, const StewartKin
       geometric_(params.contact_model == ContactModel::kGeometric ? std::make_unique<contact::GeometricContact>(params.geometric)
                                                                   : nullptr),
       latch_(params.latch),
+      mount_(params.contact_model == ContactModel::kGeometric ? params.geometric.mount : contact::CompliantMountParams{}),
       sensor_(params.sensor),
       A_in_base_inv_(params.A_in_base.inverse()) {
   // The series buffer's explicit contact coupling is evaluated once per sub-step (see SeriesBuffer).
@@ -331,7 +332,46 @@ PlatformMechanics::PlatformMechanics(const PlantParams& params, const StewartKin
                        " N/m (" + b.active_shape + " on " + b.passive_shape + "), mass " +
                        std::to_string(params.geometric.active.buffer.mass_kg) + " kg: h sqrt(k/m) = " +
                        std::to_string(b.h_omega) + ", must be < 2");
+    if (mount_.enabled()) {
+      const contact::MountStability m = mountStabilityAtRange(params);
+      if (!m.stable())
+        throw PlantError("contact.mount: unstable at the plant's sub-step h " + std::to_string(params.substep_s) +
+                         " s: h omega of the mount " + std::to_string(m.h_omega_mount) + ", of the contact on the mounted body " +
+                         std::to_string(m.h_omega_contact) + " (at the sensor's force range split over the active shapes), "
+                         "must be < 2: raise contact.mount.mass_kg / inertia_kgm2 or soften the mount");
+    }
   }
+}
+
+contact::MountStability mountStabilityAtRange(const PlantParams& params) {
+  const contact::GeometricContactParams& g = params.geometric;
+  if (!g.mount.enabled) return {};
+  // The contact's stiffness on the mounted body: the sensor's force range (beyond it the run ends
+  // on saturation) shared evenly by every active shape, each on its stiffest passive shape; the
+  // tangent stiffness of a power law n K^(1/n) F^((n-1)/n) per shape, summed.
+  const contact::ContactLaw& law = g.law;
+  const double n = law.law == contact::NormalLaw::kLinear ? 1.0 : law.exponent;
+  const auto n_active = static_cast<double>(g.active.shapes.size());
+  const double f_each = params.sensor.range_force_N / std::max(1.0, n_active);
+  double k_sum = 0.0, lever = 0.0;
+  for (std::size_t a = 0; a < g.active.shapes.size(); ++a) {
+    const contact::ShapeSpec& sa = g.active.shapes[a];
+    double k_max = 0.0;
+    for (const contact::ShapeSpec& sp : g.passive.shapes) {
+      if (sa.type == contact::ShapeType::kHalfspace && sp.type == contact::ShapeType::kHalfspace) continue;
+      const auto radius = [](const contact::ShapeSpec& s) {
+        if (s.curvature_radius_m > 0.0) return s.curvature_radius_m;
+        return s.type == contact::ShapeType::kSphere || s.type == contact::ShapeType::kCapsule ? s.radius_m : 0.0;
+      };
+      const double K = law.stiffness > 0.0 ? law.stiffness
+                                           : contact::hertzStiffness(g.active.material, radius(sa), g.passive.material, radius(sp));
+      if (!std::isfinite(K) || !(K > 0.0)) continue;
+      k_max = std::max(k_max, n == 1.0 ? K : n * std::pow(K, 1.0 / n) * std::pow(f_each, (n - 1.0) / n));
+    }
+    k_sum += k_max;
+    lever = std::max(lever, (sa.pose.position_m - g.mount.frame_in_A.position_m).norm() + sa.radius_m);
+  }
+  return contact::mountStability(g.mount, params.substep_s, k_sum, lever);
 }
 
 Pose PlatformMechanics::topForPassiveInActive(const Pose& P_in_A) const {
@@ -345,6 +385,8 @@ void PlatformMechanics::reset(double t_s, const Pose& top_in_base) {
   sensor_.reset(t_s);
   if (geometric_) geometric_->resetBuffer(t_s);
   latch_.reset();
+  mount_.reset();
+  t_mount_ = t_s;
   update(t_s, kin_.inverse(top_in_base), LegVector::Zero());
 }
 
@@ -353,7 +395,7 @@ void PlatformMechanics::restartSensor(double t_s) {
   // first tick, over CAN after the boot rounds): prescribed shape motions count from here.
   if (geometric_) geometric_->setMotionOrigin(t_s);
   sensor_.reset(t_s);
-  sensor_.observe(t_s, wrench_on_A_);
+  sensor_.observe(t_s, sensedWrench());
 }
 
 void PlatformMechanics::update(double t_s, const LegVector& lengths_m, const LegVector& rates_mps) {
@@ -370,15 +412,40 @@ void PlatformMechanics::update(double t_s, const LegVector& lengths_m, const Leg
   const Vec3 v_P_base = twist.head<3>() + twist.tail<3>().cross(r_P_base);
   P_twist_in_A_.linear_mps = A_in_base_inv_.orientation * v_P_base;
   P_twist_in_A_.angular_radps = A_in_base_inv_.orientation * twist.tail<3>();
-  wrench_on_A_ = geometric_ ? geometric_->evaluate(t_s, passiveInActive(), P_twist_in_A_).on_active_in_A
-                            : contact_.onActive(passiveInActive(), P_twist_in_A_);
-  if (params_.latch.enabled) {
-    // The capture latch acts beside the contact (its own load path: the locks on the mechanism).
-    const Wrench& l = latch_.evaluate(t_s, passiveInActive(), P_twist_in_A_).on_active_in_A;
-    wrench_on_A_.force_N += l.force_N;
-    wrench_on_A_.torque_Nm += l.torque_Nm;
+  if (!mount_.enabled()) {
+    wrench_on_A_ = geometric_ ? geometric_->evaluate(t_s, passiveInActive(), P_twist_in_A_).on_active_in_A
+                              : contact_.onActive(passiveInActive(), P_twist_in_A_);
+    if (params_.latch.enabled) {
+      // The capture latch acts beside the contact (its own load path: the locks on the mechanism).
+      const Wrench& l = latch_.evaluate(t_s, passiveInActive(), P_twist_in_A_).on_active_in_A;
+      wrench_on_A_.force_N += l.force_N;
+      wrench_on_A_.torque_Nm += l.torque_Nm;
+    }
+    sensor_.observe(t_s, wrench_on_A_);
+    return;
   }
-  sensor_.observe(t_s, wrench_on_A_);
+  // The active mechanism on its compliant mount: the contact (and the latch, on the mechanism)
+  // between P and the deflected body A' (A'_in_A from the mount's state before this sub-step),
+  // with P's twist relative to the body, in A'; the load moves the body over the sub-step and the
+  // sensor reads what the mount transmits.
+  const Pose P_in_A = passiveInActive();
+  const Pose body_in_A = mount_.bodyInA();
+  const Pose A_in_body = body_in_A.inverse();
+  const Pose P_in_body = A_in_body * P_in_A;
+  const Twist body_at_P = mount_.pointTwist(P_in_A.position_m);
+  Twist P_twist_in_body;
+  P_twist_in_body.linear_mps = A_in_body.orientation * (P_twist_in_A_.linear_mps - body_at_P.linear_mps);
+  P_twist_in_body.angular_radps = A_in_body.orientation * (P_twist_in_A_.angular_radps - body_at_P.angular_radps);
+  Wrench on_body = geometric_->evaluate(t_s, P_in_body, P_twist_in_body).on_active_in_A;
+  if (params_.latch.enabled) {
+    const Wrench& l = latch_.evaluate(t_s, P_in_body, P_twist_in_body).on_active_in_A;
+    on_body.force_N += l.force_N;
+    on_body.torque_Nm += l.torque_Nm;
+  }
+  wrench_on_A_ = transformWrench(on_body, body_in_A);
+  mount_.step(t_s - t_mount_, wrench_on_A_);
+  t_mount_ = std::max(t_mount_, t_s);
+  sensor_.observe(t_s, mount_.state().transmitted_in_A);
 }
 
 Plant::Plant(const PlantParams& params, const StewartKinematics& kinematics)

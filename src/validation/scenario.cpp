@@ -378,6 +378,14 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
     if (c.choice("model", {"geometric"}) == "geometric") {
       cfg.plant.contact_model = model::ContactModel::kGeometric;
       cfg.plant.geometric = config::readGeometricContact(c, dir, cfg.plant.substep_s);
+      // The compliant mount's explicit coupling to the contact (PlatformMechanics refuses it too).
+      if (const contact::MountStability ms = model::mountStabilityAtRange(cfg.plant); !ms.stable()) {
+        c.child("mount").fail("mass_kg", "the compliant mount is unstable at the plant's sub-step h = " + fmt(cfg.plant.substep_s) +
+                                             " s: h omega of the mount " + fmt(ms.h_omega_mount) +
+                                             ", of the contact on the mounted body " + fmt(ms.h_omega_contact) +
+                                             " (its tangent stiffness at the sensor's force range shared by the active shapes), "
+                                             "must be < 2: raise mass_kg / inertia_kgm2 or soften the mount");
+      }
     }
     c.finish();
     // Prescribed shape motions count from the start of the run, which follows the tare.

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "dockhil/contact/compliant_mount.h"
 #include "dockhil/error.h"
 #include "dockhil/model/types.h"
 
@@ -153,6 +154,11 @@ struct GeometricContactParams {
   /// neighbouring faces (edge and vertex contacts are dropped when a face contact exists).
   double merge_angle_rad = 0.26;
   bool distance_query = true;  ///< gap between the mechanisms while apart
+  /// The active mechanism's six-axis compliant mount on the F/T sensor (compliant_mount.h; off by
+  /// default). Not used by GeometricContact itself: model::PlatformMechanics poses the contact on
+  /// the mounted body and the sensor reads the mount's wrench. A rig's, not the bodies': the
+  /// rig-less multibody reference leaves it out.
+  CompliantMountParams mount;
 };
 
 /// One contact point of the last evaluation, in A.

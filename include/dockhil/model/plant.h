@@ -94,6 +94,13 @@ class PlantError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+/// The compliant mount's stability at the plant's sub-step (contact::mountStability) with the
+/// contact's tangent stiffness on the mounted body at the F/T sensor's force range shared evenly
+/// by the active mechanism's shapes (each on its stiffest passive shape), its lever the farthest
+/// active shape from the mount's centre. Zeros without a mount. PlatformMechanics refuses an
+/// unstable one.
+[[nodiscard]] contact::MountStability mountStabilityAtRange(const PlantParams& params);
+
 /// One leg actuator: x'' = wn^2 (u - x) - 2 zeta wn x', u the quantised target taking effect
 /// delay_s after it was commanded (zero-order hold), RK4 sub-steps, hard stops at min/max. With
 /// any of params.effects on, the leg is a LegDrivetrain driven by the same delayed target. The
@@ -233,7 +240,14 @@ class PlatformMechanics {
   [[nodiscard]] const Pose& topInBase() const { return top_in_base_; }
   [[nodiscard]] Pose passiveInActive() const;
   [[nodiscard]] const Twist& passiveTwistInActive() const { return P_twist_in_A_; }
+  /// The true load on the active mechanism (contact and latch), in A about A's origin. With a
+  /// compliant mount (contact.mount) it acts on the mounted body; the sensor reads sensedWrench().
   [[nodiscard]] const Wrench& trueWrenchOnActive() const { return wrench_on_A_; }
+  /// The load the F/T sensor observes, in A about A's origin: trueWrenchOnActive(), or with a
+  /// compliant mount the wrench the mount transmits (contact::CompliantMount).
+  [[nodiscard]] const Wrench& sensedWrench() const { return mount_.enabled() ? mount_.state().transmitted_in_A : wrench_on_A_; }
+  /// The compliant mount of the active mechanism (disabled without contact.mount).
+  [[nodiscard]] const contact::CompliantMount& mount() const { return mount_; }
   [[nodiscard]] const ContactDevice& contact() const { return contact_; }
   /// The geometric contact (its last contact points, gap), or null with the contact device.
   [[nodiscard]] const contact::GeometricContact* geometricContact() const { return geometric_.get(); }
@@ -252,6 +266,8 @@ class PlatformMechanics {
   ContactDevice contact_;
   std::unique_ptr<contact::GeometricContact> geometric_;  ///< built at construction when selected
   contact::CaptureLatch latch_;
+  contact::CompliantMount mount_;
+  double t_mount_ = 0.0;  ///< the mount's state time
   FtSensorModel sensor_;
   Pose A_in_base_inv_;
   Pose top_in_base_;

@@ -1,0 +1,240 @@
+// The six-axis compliant mount of the active mechanism (contact/compliant_mount.h) against
+// analytic references: a static force and a static torque in a rotated, offset mount frame give
+// the deflection R K^-1 R^T F and the rotation R K_r^-1 R^T T (the frame built by hand from
+// axis-angle products), and the transmitted wrench equals the load; the free vibration of the
+// mounted mass at sqrt(k/m) and sqrt(k_r/I) per axis of M, and its damping ratio by the
+// logarithmic decrement; the energy of an undamped mount with all six axes excited (gyroscopic
+// coupling included) bounded by h ω without drift; refusals; no allocation in the step. And the
+// mount in the plant (model::PlatformMechanics): a sphere pressed on the mounted face settles at
+// the series spring's force, the sensor reading the transmitted wrench, equal to the contact's.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dockhil/contact/compliant_mount.h"
+#include "dockhil/contact/geometric_contact.h"
+#include "dockhil/model/plant.h"
+#include "support/alloc_counter.h"
+#include "support/hand_platform.h"
+
+namespace dockhil::contact {
+namespace {
+
+using model::Mat3;
+
+// M: turned by hand about three axes and offset from A's origin.
+Mat3 handRotation() {
+  return (Eigen::AngleAxisd(1.1, Vec3::UnitZ()) * Eigen::AngleAxisd(-0.5, Vec3::UnitY()) * Eigen::AngleAxisd(0.3, Vec3::UnitX()))
+      .toRotationMatrix();
+}
+
+CompliantMountParams params(double zeta) {
+  CompliantMountParams p;
+  p.enabled = true;
+  p.frame_in_A.position_m = Vec3(0.01, -0.02, 0.05);
+  p.frame_in_A.orientation = model::Quat(handRotation());
+  p.stiffness_N_per_m = Vec3(1000.0, 2000.0, 3000.0);
+  p.stiffness_Nm_per_rad = Vec3(50.0, 80.0, 120.0);
+  p.mass_kg = 0.5;
+  p.inertia_kgm2 = Vec3(0.004, 0.005, 0.006);
+  for (int i = 0; i < 3; ++i) {
+    p.damping_Ns_per_m[i] = 2.0 * zeta * std::sqrt(p.stiffness_N_per_m[i] * p.mass_kg);
+    p.damping_Nms_per_rad[i] = 2.0 * zeta * std::sqrt(p.stiffness_Nm_per_rad[i] * p.inertia_kgm2[i]);
+  }
+  return p;
+}
+
+// A load on the body: force F through the body's centre and a couple T.
+Wrench loadAtCentre(const CompliantMount& m, const Vec3& F, const Vec3& T) {
+  const Vec3 centre = m.params().frame_in_A.position_m + m.state().displacement_m;
+  return {F, T + centre.cross(F)};
+}
+
+TEST(CompliantMount, StaticForceAndTorqueDeflectTheRotatedMountByItsStiffnessPerAxis) {
+  CompliantMount mount(params(1.0));  // critically damped per axis
+  const Mat3 R = handRotation();
+  const Vec3 F(30.0, -12.0, 45.0), T(0.8, 1.5, -2.0);
+  for (int k = 0; k < 40000; ++k) mount.step(1e-4, loadAtCentre(mount, F, T));  // 4 s: > 60 time constants
+  const MountState& s = mount.state();
+  const Vec3 u_expected = R * (R.transpose() * F).cwiseQuotient(Vec3(1000.0, 2000.0, 3000.0));
+  const Vec3 th_expected = R * (R.transpose() * T).cwiseQuotient(Vec3(50.0, 80.0, 120.0));
+  EXPECT_LT((s.displacement_m - u_expected).norm(), 1e-9 * u_expected.norm());
+  EXPECT_LT((s.rotation_rad - th_expected).norm(), 1e-9 * th_expected.norm());
+  // In the unrotated frame the deflection would differ by far more than the tolerance.
+  EXPECT_GT((s.displacement_m - F.cwiseQuotient(Vec3(1000.0, 2000.0, 3000.0))).norm(), 1e-3);
+  // At rest the mount transmits the load, about A's origin.
+  const Wrench w = loadAtCentre(mount, F, T);
+  EXPECT_LT((s.transmitted_in_A.force_N - w.force_N).norm(), 1e-9 * F.norm());
+  EXPECT_LT((s.transmitted_in_A.torque_Nm - w.torque_Nm).norm(), 1e-9 * w.torque_Nm.norm());
+  // The body pose: its centre displaced by u, turned by θ about it.
+  const Pose B = mount.bodyInA();
+  const Vec3 c = mount.params().frame_in_A.position_m;
+  EXPECT_LT((B * c - (c + s.displacement_m)).norm(), 1e-15);
+  EXPECT_LT((model::rotationVector(B.orientation) - s.rotation_rad).norm(), 1e-12);
+}
+
+// Period of a free oscillation from its upward zero crossings (linear interpolation).
+double periodOf(const std::vector<double>& x, double h) {
+  std::vector<double> crossings;
+  for (std::size_t i = 1; i < x.size(); ++i)
+    if (x[i - 1] < 0.0 && x[i] >= 0.0) crossings.push_back((static_cast<double>(i) - 1.0 + x[i - 1] / (x[i - 1] - x[i])) * h);
+  if (crossings.size() < 2) return 0.0;
+  return (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
+}
+
+TEST(CompliantMount, FreeVibrationAtSqrtKOverMPerAxisAndItsDampingRatio) {
+  const double h = 1e-4;
+  const Mat3 R = handRotation();
+  for (int axis = 0; axis < 6; ++axis) {
+    CompliantMount mount(params(0.0));
+    const CompliantMountParams& p = mount.params();
+    const bool rot = axis >= 3;
+    const int i = axis % 3;
+    // A step load along / about M's axis i, released after the body has settled statically... here
+    // simply an impulse: one step of a large load, then free.
+    Vec3 dir = R.col(i);
+    const double k = rot ? p.stiffness_Nm_per_rad[i] : p.stiffness_N_per_m[i];
+    const double m = rot ? p.inertia_kgm2[i] : p.mass_kg;
+    const Wrench kick = rot ? loadAtCentre(mount, Vec3::Zero(), 1e3 * dir) : loadAtCentre(mount, 1e3 * dir, Vec3::Zero());
+    mount.step(h, kick);
+    std::vector<double> x;
+    for (int n = 0; n < 60000; ++n) {
+      mount.step(h, loadAtCentre(mount, Vec3::Zero(), Vec3::Zero()));
+      x.push_back(dir.dot(rot ? mount.state().rotation_rad : mount.state().displacement_m));
+    }
+    const double T_expected = 2.0 * M_PI / std::sqrt(k / m);
+    EXPECT_NEAR(periodOf(x, h) / T_expected, 1.0, 1e-5) << "axis " << axis;
+  }
+  // Damped (ζ = 0.05): the decrement of successive maxima ln(x_n / x_n+1) = 2π ζ / sqrt(1 − ζ²)
+  // and the period 2π / (ω sqrt(1 − ζ²)), along M's y.
+  const double zeta = 0.05;
+  CompliantMount mount(params(zeta));
+  const Vec3 dir = R.col(1);
+  mount.step(h, loadAtCentre(mount, 1e3 * dir, Vec3::Zero()));
+  std::vector<double> x;
+  for (int n = 0; n < 30000; ++n) {
+    mount.step(h, loadAtCentre(mount, Vec3::Zero(), Vec3::Zero()));
+    x.push_back(dir.dot(mount.state().displacement_m));
+  }
+  std::vector<double> peaks;
+  for (std::size_t n = 1; n + 1 < x.size(); ++n)
+    if (x[n] > x[n - 1] && x[n] >= x[n + 1] && x[n] > 0.0) peaks.push_back(x[n]);
+  ASSERT_GE(peaks.size(), 6u);
+  const double decrement = std::log(peaks[1] / peaks[5]) / 4.0;
+  EXPECT_NEAR(decrement / (2.0 * M_PI * zeta / std::sqrt(1.0 - zeta * zeta)), 1.0, 2e-3);
+  // The implicit damper's first-order error in the frequency is below h 2ζω (6e-4 here).
+  const double w = std::sqrt(2000.0 / 0.5);
+  EXPECT_NEAR(periodOf(x, h) / (2.0 * M_PI / (w * std::sqrt(1.0 - zeta * zeta))), 1.0, h * 2.0 * zeta * w);
+}
+
+TEST(CompliantMount, UndampedEnergyIsConservedWithAllSixAxesExcited) {
+  const double h = 1e-4;
+  CompliantMount mount(params(0.0));
+  mount.step(h, loadAtCentre(mount, Vec3(400.0, -300.0, 500.0), Vec3(8.0, -5.0, 6.0)));
+  const double E0 = mount.state().energy_J;
+  ASSERT_GT(E0, 0.0);
+  const MountFrequencies f = mountFrequencies(mount.params());
+  const double hw = h * std::max(f.translation_radps.maxCoeff(), f.rotation_radps.maxCoeff());  // 0.014
+  double worst = 0.0, last = 0.0;
+  for (int n = 0; n < 200000; ++n) {  // 20 s: > 200 periods of the slowest axis
+    mount.step(h, loadAtCentre(mount, Vec3::Zero(), Vec3::Zero()));
+    last = mount.state().energy_J / E0 - 1.0;
+    worst = std::max(worst, std::abs(last));
+  }
+  // Symplectic Euler: bounded by h ω, no drift (explicit Euler would grow by e^(ω² h t) ≈ e^40 here).
+  EXPECT_LT(worst, hw);
+  EXPECT_LT(std::abs(last), hw);
+}
+
+TEST(CompliantMount, RefusesBadParametersAndDisabledIsRigid) {
+  CompliantMountParams bad = params(0.1);
+  bad.stiffness_N_per_m.y() = 0.0;
+  EXPECT_THROW(CompliantMount{bad}, ContactError);
+  bad = params(0.1);
+  bad.inertia_kgm2 = Vec3(0.001, 0.001, 0.01);  // triangle inequality
+  EXPECT_THROW(CompliantMount{bad}, ContactError);
+  bad = params(0.1);
+  bad.damping_Nms_per_rad.x() = -1.0;
+  EXPECT_THROW(CompliantMount{bad}, ContactError);
+  bad = params(0.1);
+  bad.mass_kg = 0.0;
+  EXPECT_THROW(CompliantMount{bad}, ContactError);
+  CompliantMount off(CompliantMountParams{});
+  off.step(1e-4, Wrench{Vec3(1.0, 2.0, 3.0), Vec3::Zero()});
+  EXPECT_EQ(off.state().displacement_m, Vec3::Zero());
+  EXPECT_EQ(off.bodyInA().position_m, Vec3::Zero());
+  // Stability: the mount's own h ω and the contact's on the mass and the smallest moment.
+  const MountStability s = mountStability(params(0.0), 1e-4, 1e8, 0.1);
+  EXPECT_NEAR(s.h_omega_contact, 1e-4 * std::sqrt(1e8 * 0.01 / 0.004), 1e-12);  // the rotation: 1.58
+  EXPECT_NEAR(s.h_omega_mount, 1e-4 * std::sqrt(120.0 / 0.006), 1e-12);
+  EXPECT_TRUE(s.stable());
+  EXPECT_FALSE(mountStability(params(0.0), 1e-4, 2e8, 0.1).stable());  // 2.24
+}
+
+TEST(CompliantMount, StepIsAllocationFree) {
+  CompliantMount mount(params(0.1));
+  testsupport::AllocationCounter allocations;
+  for (int n = 0; n < 30000; ++n) mount.step(1e-4, Wrench{Vec3(1.0, 0.0, 2.0), Vec3(0.0, 0.1, 0.0)});
+  allocations.stop();
+  EXPECT_EQ(allocations.count(), 0);
+}
+
+// The plant: the active face (halfspace z <= 0 of A) on the mount, a passive ball pressed 1 mm
+// into it through the legs at rest. Series springs along the force: f = k_c δ0 / (1 + k_c c_zz)
+// for a force through the mount's centre, c_zz = (R K^-1 R^T)_zz; the sensor's wrench equals the
+// contact's at rest, and the contact's depth is δ0 less the body's deflection along z.
+TEST(CompliantMount, InThePlantTheSensorReadsTheSeriesSpringsForce) {
+  const model::StewartKinematics kin(testsupport::handGeometry());
+  model::PlantParams pp;
+  pp.sensor.noise_force_N = pp.sensor.noise_torque_Nm = 0.0;
+  pp.sensor.quantum_force_N = pp.sensor.quantum_torque_Nm = 0.0;
+  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
+  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
+  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
+  pp.contact_model = model::ContactModel::kGeometric;
+  ShapeSpec face;
+  face.name = "face";
+  face.type = ShapeType::kHalfspace;
+  ShapeSpec ball;
+  ball.name = "ball";
+  ball.type = ShapeType::kSphere;
+  ball.radius_m = 0.05;
+  ball.pose.position_m = Vec3(0.0, 0.0, 0.05);
+  pp.geometric.active = {"active", {face}, {}, {}};
+  pp.geometric.passive = {"passive", {ball}, {}, {}};
+  pp.geometric.law.law = NormalLaw::kLinear;
+  pp.geometric.law.stiffness = 1e5;
+  pp.geometric.mount = params(1.0);
+  pp.geometric.mount.frame_in_A.position_m = Vec3::Zero();  // the force's line through the centre
+  pp.geometric.mount.mass_kg = 5.0;                          // stable on the 1e5 N/m contact at 0.1 ms
+  pp.geometric.mount.inertia_kgm2 = Vec3(0.05, 0.05, 0.05);
+  for (int i = 0; i < 3; ++i) {
+    pp.geometric.mount.damping_Ns_per_m[i] = 300.0;  // the ball on the body ζ 0.2, the mount overdamped (0.15 s)
+    pp.geometric.mount.damping_Nms_per_rad[i] = 2.0 * std::sqrt(120.0 * 0.05);
+  }
+  model::Plant plant(pp, kin);
+  Pose start;
+  start.position_m = Vec3(0.0, 0.0, -0.001);  // 1 mm into the face at rest
+  plant.reset(0.0, plant.topForPassiveInActive(start));
+  const model::LegVector legs = kin.inverse(plant.topForPassiveInActive(start));
+  for (int k = 1; k <= 6000; ++k) {
+    plant.commandLegs((k - 1) * 1e-3, legs);
+    plant.advance(k * 1e-3);
+  }
+  const Mat3 R = handRotation();
+  const Mat3 C = R * Vec3(1000.0, 2000.0, 3000.0).cwiseInverse().asDiagonal() * R.transpose();
+  const double f = 1e5 * 0.001 / (1.0 + 1e5 * C(2, 2));
+  const Wrench& truth = plant.trueWrenchOnActive();
+  const Wrench& sensed = plant.mechanics().sensedWrench();
+  EXPECT_NEAR(-truth.force_N.z(), f, 1e-4 * f);  // the small tilt from the lateral deflection: < 1e-4
+  EXPECT_LT((sensed.force_N - truth.force_N).norm(), 1e-6 * f);
+  EXPECT_LT((sensed.torque_Nm - truth.torque_Nm).norm(), 1e-6 * f);
+  EXPECT_NEAR(plant.mechanics().mount().state().displacement_m.z(), -f * C(2, 2), 1e-4 * f * C(2, 2));
+  const model::FtSample s = plant.sensorSample(6.0);
+  ASSERT_TRUE(s.valid);
+  EXPECT_NEAR(s.wrench_in_S.force_N.norm(), f, 1e-5 * f);  // S = A in the default params
+  EXPECT_NEAR(plant.mechanics().geometricContact()->state().max_depth_m, 0.001 - f * C(2, 2), 1e-4 * f * C(2, 2));
+}
+
+}  // namespace
+}  // namespace dockhil::contact
