@@ -21,14 +21,14 @@ MountFrequencies mountFrequencies(const CompliantMountParams& p) {
   return f;
 }
 
-MountStability mountStability(const CompliantMountParams& p, double h_s, double contact_stiffness_N_per_m, double lever_m) {
+MountStability mountStability(const CompliantMountParams& p, double h_s, double contact_stiffness_N_per_m,
+                              double contact_damping_Ns_per_m, double lever_m) {
   MountStability s;
   if (!p.enabled) return s;
   const MountFrequencies f = mountFrequencies(p);
   s.h_omega_mount = h_s * std::max(f.translation_radps.maxCoeff(), f.rotation_radps.maxCoeff());
-  const double w_t = std::sqrt(contact_stiffness_N_per_m / p.mass_kg);
-  const double w_r = std::sqrt(contact_stiffness_N_per_m * lever_m * lever_m / p.inertia_kgm2.minCoeff());
-  s.h_omega_contact = h_s * std::max(w_t, w_r);
+  const double a = h_s * h_s * contact_stiffness_N_per_m + 2.0 * h_s * contact_damping_Ns_per_m;
+  s.h_omega_contact = std::sqrt(std::max(a / p.mass_kg, a * lever_m * lever_m / p.inertia_kgm2.minCoeff()));
   return s;
 }
 

@@ -335,10 +335,10 @@ PlatformMechanics::PlatformMechanics(const PlantParams& params, const StewartKin
     if (mount_.enabled()) {
       const contact::MountStability m = mountStabilityAtRange(params);
       if (!m.stable())
-        throw PlantError("contact.mount: unstable at the plant's sub-step h " + std::to_string(params.substep_s) +
+        throw PlantError("contact.mount: unstable at the mount's step h " + std::to_string(params.substep_s / std::max(1, params.geometric.mount.substeps)) +
                          " s: h omega of the mount " + std::to_string(m.h_omega_mount) + ", of the contact on the mounted body " +
-                         std::to_string(m.h_omega_contact) + " (at the sensor's force range split over the active shapes), "
-                         "must be < 2: raise contact.mount.mass_kg / inertia_kgm2 or soften the mount");
+                         std::to_string(m.h_omega_contact) + " (at the sensor's force range split over the active shapes: the contact's tangent stiffness and damping), "
+                         "must be < 2: raise contact.mount.mass_kg / inertia_kgm2 or substeps, or soften the mount");
     }
   }
 }
@@ -348,12 +348,12 @@ contact::MountStability mountStabilityAtRange(const PlantParams& params) {
   if (!g.mount.enabled) return {};
   // The contact's stiffness on the mounted body: the sensor's force range (beyond it the run ends
   // on saturation) shared evenly by every active shape, each on its stiffest passive shape; the
-  // tangent stiffness of a power law n K^(1/n) F^((n-1)/n) per shape, summed.
+  // tangent stiffness of a power law n K^(1/n) F^((n-1)/n) per shape, summed, and its damping.
   const contact::ContactLaw& law = g.law;
   const double n = law.law == contact::NormalLaw::kLinear ? 1.0 : law.exponent;
   const auto n_active = static_cast<double>(g.active.shapes.size());
   const double f_each = params.sensor.range_force_N / std::max(1.0, n_active);
-  double k_sum = 0.0, lever = 0.0;
+  double k_sum = 0.0, c_sum = 0.0, lever = 0.0;
   for (std::size_t a = 0; a < g.active.shapes.size(); ++a) {
     const contact::ShapeSpec& sa = g.active.shapes[a];
     double k_max = 0.0;
@@ -369,9 +369,11 @@ contact::MountStability mountStabilityAtRange(const PlantParams& params) {
       k_max = std::max(k_max, n == 1.0 ? K : n * std::pow(K, 1.0 / n) * std::pow(f_each, (n - 1.0) / n));
     }
     k_sum += k_max;
+    // The contact's damping at that force: a linear or Hertz law's c, Hunt–Crossley's α F.
+    c_sum += law.law == contact::NormalLaw::kHuntCrossley ? law.hc_alpha_s_per_m * f_each : law.damping_Ns_per_m;
     lever = std::max(lever, (sa.pose.position_m - g.mount.frame_in_A.position_m).norm() + sa.radius_m);
   }
-  return contact::mountStability(g.mount, params.substep_s, k_sum, lever);
+  return contact::mountStability(g.mount, params.substep_s / std::max(1, g.mount.substeps), k_sum, c_sum, lever);
 }
 
 Pose PlatformMechanics::topForPassiveInActive(const Pose& P_in_A) const {
@@ -387,6 +389,8 @@ void PlatformMechanics::reset(double t_s, const Pose& top_in_base) {
   latch_.reset();
   mount_.reset();
   t_mount_ = t_s;
+  P_prev_ = passiveInActive();
+  P_twist_prev_ = Twist{};
   update(t_s, kin_.inverse(top_in_base), LegVector::Zero());
 }
 
@@ -425,26 +429,43 @@ void PlatformMechanics::update(double t_s, const LegVector& lengths_m, const Leg
     return;
   }
   // The active mechanism on its compliant mount: the contact (and the latch, on the mechanism)
-  // between P and the deflected body A' (A'_in_A from the mount's state before this sub-step),
-  // with P's twist relative to the body, in A'; the load moves the body over the sub-step and the
-  // sensor reads what the mount transmits.
+  // between P and the deflected body A' (A'_in_A from the mount's state before each step), with
+  // P's twist relative to the body, in A'; the load moves the body over the step and the sensor
+  // reads what the mount transmits. With mount.substeps N > 1 the sub-step is split into N steps,
+  // P's pose and twist interpolated linearly (slerp) between the sub-step's ends.
   const Pose P_in_A = passiveInActive();
-  const Pose body_in_A = mount_.bodyInA();
-  const Pose A_in_body = body_in_A.inverse();
-  const Pose P_in_body = A_in_body * P_in_A;
-  const Twist body_at_P = mount_.pointTwist(P_in_A.position_m);
-  Twist P_twist_in_body;
-  P_twist_in_body.linear_mps = A_in_body.orientation * (P_twist_in_A_.linear_mps - body_at_P.linear_mps);
-  P_twist_in_body.angular_radps = A_in_body.orientation * (P_twist_in_A_.angular_radps - body_at_P.angular_radps);
-  Wrench on_body = geometric_->evaluate(t_s, P_in_body, P_twist_in_body).on_active_in_A;
-  if (params_.latch.enabled) {
-    const Wrench& l = latch_.evaluate(t_s, P_in_body, P_twist_in_body).on_active_in_A;
-    on_body.force_N += l.force_N;
-    on_body.torque_Nm += l.torque_Nm;
+  const int n = std::max(1, params_.geometric.mount.substeps);
+  const double h = t_s > t_mount_ ? (t_s - t_mount_) / n : 0.0;
+  for (int j = 1; j <= n; ++j) {
+    const double s = static_cast<double>(j) / n;
+    Pose P_j = P_in_A;
+    Twist tw_j = P_twist_in_A_;
+    if (j < n) {
+      P_j.position_m = P_prev_.position_m + s * (P_in_A.position_m - P_prev_.position_m);
+      P_j.orientation = P_prev_.orientation.slerp(s, P_in_A.orientation);
+      tw_j.linear_mps = P_twist_prev_.linear_mps + s * (P_twist_in_A_.linear_mps - P_twist_prev_.linear_mps);
+      tw_j.angular_radps = P_twist_prev_.angular_radps + s * (P_twist_in_A_.angular_radps - P_twist_prev_.angular_radps);
+    }
+    const double t_j = j < n ? t_mount_ + j * h : t_s;
+    const Pose body_in_A = mount_.bodyInA();
+    const Pose A_in_body = body_in_A.inverse();
+    const Pose P_in_body = A_in_body * P_j;
+    const Twist body_at_P = mount_.pointTwist(P_j.position_m);
+    Twist P_twist_in_body;
+    P_twist_in_body.linear_mps = A_in_body.orientation * (tw_j.linear_mps - body_at_P.linear_mps);
+    P_twist_in_body.angular_radps = A_in_body.orientation * (tw_j.angular_radps - body_at_P.angular_radps);
+    Wrench on_body = geometric_->evaluate(t_j, P_in_body, P_twist_in_body).on_active_in_A;
+    if (params_.latch.enabled) {
+      const Wrench& l = latch_.evaluate(t_j, P_in_body, P_twist_in_body).on_active_in_A;
+      on_body.force_N += l.force_N;
+      on_body.torque_Nm += l.torque_Nm;
+    }
+    wrench_on_A_ = transformWrench(on_body, body_in_A);
+    mount_.step(h, wrench_on_A_);
   }
-  wrench_on_A_ = transformWrench(on_body, body_in_A);
-  mount_.step(t_s - t_mount_, wrench_on_A_);
   t_mount_ = std::max(t_mount_, t_s);
+  P_prev_ = P_in_A;
+  P_twist_prev_ = P_twist_in_A_;
   sensor_.observe(t_s, mount_.state().transmitted_in_A);
 }
 

@@ -380,11 +380,11 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
       cfg.plant.geometric = config::readGeometricContact(c, dir, cfg.plant.substep_s);
       // The compliant mount's explicit coupling to the contact (PlatformMechanics refuses it too).
       if (const contact::MountStability ms = model::mountStabilityAtRange(cfg.plant); !ms.stable()) {
-        c.child("mount").fail("mass_kg", "the compliant mount is unstable at the plant's sub-step h = " + fmt(cfg.plant.substep_s) +
+        c.child("mount").fail("mass_kg", "the compliant mount is unstable at its step h = " + fmt(cfg.plant.substep_s / cfg.plant.geometric.mount.substeps) +
                                              " s: h omega of the mount " + fmt(ms.h_omega_mount) +
                                              ", of the contact on the mounted body " + fmt(ms.h_omega_contact) +
-                                             " (its tangent stiffness at the sensor's force range shared by the active shapes), "
-                                             "must be < 2: raise mass_kg / inertia_kgm2 or soften the mount");
+                                             " (the contact's tangent stiffness and damping at the sensor's force range shared by the active shapes), "
+                                             "must be < 2: raise mass_kg / inertia_kgm2 or substeps, or soften the mount");
       }
     }
     c.finish();

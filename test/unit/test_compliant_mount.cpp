@@ -164,11 +164,15 @@ TEST(CompliantMount, RefusesBadParametersAndDisabledIsRigid) {
   EXPECT_EQ(off.state().displacement_m, Vec3::Zero());
   EXPECT_EQ(off.bodyInA().position_m, Vec3::Zero());
   // Stability: the mount's own h ω and the contact's on the mass and the smallest moment.
-  const MountStability s = mountStability(params(0.0), 1e-4, 1e8, 0.1);
+  const MountStability s = mountStability(params(0.0), 1e-4, 1e8, 0.0, 0.1);
   EXPECT_NEAR(s.h_omega_contact, 1e-4 * std::sqrt(1e8 * 0.01 / 0.004), 1e-12);  // the rotation: 1.58
   EXPECT_NEAR(s.h_omega_mount, 1e-4 * std::sqrt(120.0 / 0.006), 1e-12);
   EXPECT_TRUE(s.stable());
-  EXPECT_FALSE(mountStability(params(0.0), 1e-4, 2e8, 0.1).stable());  // 2.24
+  EXPECT_FALSE(mountStability(params(0.0), 1e-4, 2e8, 0.0, 0.1).stable());  // 2.24
+  // A contact damper adds 2 h c: 1e8 N/m with 5000 N s/m on the moment at 0.1 m:
+  // (1e-8 1e8 + 2e-4 5000) 0.01 / 0.004 = 5, sqrt 2.24: unstable although h ω alone is 1.58.
+  EXPECT_NEAR(mountStability(params(0.0), 1e-4, 1e8, 5000.0, 0.1).h_omega_contact, std::sqrt(5.0), 1e-12);
+  EXPECT_FALSE(mountStability(params(0.0), 1e-4, 1e8, 5000.0, 0.1).stable());
 }
 
 TEST(CompliantMount, StepIsAllocationFree) {

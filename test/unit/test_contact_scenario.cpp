@@ -4,6 +4,7 @@
 // a sphere under the same linear law) must give the validation run's peak force.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -82,6 +83,50 @@ TEST(Scenario, GeometricSeed002EqualsTheValidationRun) {
   ASSERT_EQ(r.figures.size(), 1u);
   EXPECT_TRUE(r.figures[0].passed) << r.figures[0].text;
   EXPECT_FALSE(r.captured);
+}
+
+// The seed-002 geometry with the active face on a compliant mount of the same stiffness as the
+// contact along z (1e5 N/m; stiff across and in rotation), through the whole loop (platform,
+// sensor, compensation, executive), against the chain integrated by hand along z: the relative
+// coordinate z of P (mass mu = 150 kg, driven by the mount's force k_m u as the executive is by
+// the sensor's), the mounted 1 kg face at u, the contact k_c (u - z)+ between them, RK4 at 1 us.
+// The two springs in series alone would give v sqrt(k mu) = 27.39 N (k = 5e4 N/m); the mounted
+// body's fast mode (sqrt(2e5 / 1) = 447 rad/s) excited by the first touch adds to it.
+TEST(Scenario, ACompliantMountInSeriesWithTheContactThroughTheLoopEqualsTheChainByHand) {
+  const std::string file = write(
+      "seed002_mounted.yaml",
+      seed002Scenario("  mount: {stiffness_N_per_m: [1.0e6, 1.0e6, 1.0e5], stiffness_Nm_per_rad: [1.0e5, 1.0e5, 1.0e5],\n"
+                      "          mass_kg: 1.0, inertia_kgm2: [0.01, 0.01, 0.01]}\n"));
+  ScenarioSpec spec = loadScenario(file);
+  const model::StewartGeometry g = resolveScenario(spec);
+  const model::StewartKinematics kin(g);
+  std::vector<ScenarioResult> results{runScenario(spec, kin, false)};
+  const ScenarioResult& r = results[0];
+  ASSERT_TRUE(r.failure.empty()) << r.failure;
+  // The chain by hand: state (z, z', u, u').
+  const double mu = 150.0, mb = 1.0, kc = 1e5, km = 1e5, h = 1e-6;
+  std::array<double, 4> x{0.005, -0.010, 0.0, 0.0};
+  auto f = [&](const std::array<double, 4>& y) {
+    const double fc = kc * std::max(0.0, y[2] - y[0]);  // the contact's push on P (+z) and on the face (-z)
+    return std::array<double, 4>{y[1], -km * y[2] / mu, y[3], (-fc - km * y[2]) / mb};
+  };
+  double peak_mount = 0.0, peak_contact = 0.0;
+  for (int n = 0; n < 1500000; ++n) {  // 1.5 s: the approach and the rebound
+    const auto k1 = f(x);
+    std::array<double, 4> y;
+    for (int i = 0; i < 4; ++i) y[i] = x[i] + 0.5 * h * k1[i];
+    const auto k2 = f(y);
+    for (int i = 0; i < 4; ++i) y[i] = x[i] + 0.5 * h * k2[i];
+    const auto k3 = f(y);
+    for (int i = 0; i < 4; ++i) y[i] = x[i] + h * k3[i];
+    const auto k4 = f(y);
+    for (int i = 0; i < 4; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    peak_mount = std::max(peak_mount, std::abs(km * x[2]));
+    peak_contact = std::max(peak_contact, kc * std::max(0.0, x[2] - x[0]));
+  }
+  EXPECT_GT(peak_mount, 0.01 * std::sqrt(5.0e4 * 150.0));  // the series springs' 27.39 N and more
+  EXPECT_NEAR(r.quantities.at("peak_buffer_force_N"), peak_mount, 0.01 * peak_mount);
+  EXPECT_NEAR(r.quantities.at("peak_true_contact_force_N"), peak_contact, 0.01 * peak_contact);
 }
 
 std::string expectConfigError(const std::string& file);
@@ -498,6 +543,41 @@ TEST(Scenario, BadSeriesBuffersAreRefusedWithFileLineAndKey) {
   EXPECT_NE(msg.find("unstable at the plant's sub-step h = 0.0001 s"), std::string::npos) << msg;
   EXPECT_NE(msg.find("(must be < 2)"), std::string::npos) << msg;
   EXPECT_NE(msg.find("buffer.mass_kg 1e-09 kg"), std::string::npos) << msg;
+}
+
+TEST(Scenario, BadCompliantMountsAreRefusedWithFileLineAndKey) {
+  const std::string ok =
+      "  mount: {stiffness_N_per_m: [1000, 1000, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"
+      "          mass_kg: 5.0, inertia_kgm2: [0.05, 0.05, 0.05]}\n";
+  // A body so light that the explicit contact coupling at the sensor's force range (1e5 N/m here,
+  // undamped) is unstable: h sqrt(k / m) = 1e-4 sqrt(1e5 / 1e-4) = 3.2 >= 2.
+  std::string text = seed002Scenario(
+      "  mount: {stiffness_N_per_m: [1000, 1000, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"
+      "          mass_kg: 1.0e-4, inertia_kgm2: [0.05, 0.05, 0.05]}\n");
+  std::string msg = expectConfigError(write("badmount1.yaml", text));
+  EXPECT_TRUE(std::regex_search(msg, std::regex("badmount1\\.yaml:[0-9]+:[0-9]+: contact\\.mount\\.mass_kg"))) << msg;
+  EXPECT_NE(msg.find("unstable at its step h = 0.0001 s"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("of the contact on the mounted body 3.162"), std::string::npos) << msg;
+  // ... and stable with 10 steps of the mount per sub-step (0.32).
+  text = seed002Scenario(
+      "  mount: {stiffness_N_per_m: [1000, 1000, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"
+      "          mass_kg: 1.0e-4, inertia_kgm2: [0.05, 0.05, 0.05], substeps: 10}\n");
+  EXPECT_NO_THROW((void)loadScenario(write("okmount.yaml", text), {}));
+  // Not a rigid body's inertia; a stiffness that is not positive; a key it does not have.
+  text = seed002Scenario(ok.substr(0, ok.find("inertia_kgm2")) + "inertia_kgm2: [0.01, 0.01, 0.05]}\n");
+  msg = expectConfigError(write("badmount2.yaml", text));
+  EXPECT_NE(msg.find("contact.mount.inertia_kgm2"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("triangle inequality"), std::string::npos) << msg;
+  text = seed002Scenario("  mount: {stiffness_N_per_m: [1000, 0, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"
+                         "          mass_kg: 5.0, inertia_kgm2: [0.05, 0.05, 0.05]}\n");
+  msg = expectConfigError(write("badmount3.yaml", text));
+  EXPECT_NE(msg.find("contact.mount.stiffness_N_per_m"), std::string::npos) << msg;
+  text = seed002Scenario(ok.substr(0, ok.size() - 2) + ", damping: 3}\n");
+  msg = expectConfigError(write("badmount4.yaml", text));
+  EXPECT_NE(msg.find("damping"), std::string::npos) << msg;
+  text = seed002Scenario(ok.substr(0, ok.size() - 2) + ", substeps: 0}\n");
+  msg = expectConfigError(write("badmount5.yaml", text));
+  EXPECT_NE(msg.find("contact.mount.substeps"), std::string::npos) << msg;
 }
 
 }  // namespace

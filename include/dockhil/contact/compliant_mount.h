@@ -20,8 +20,8 @@
 /// damper implicit: v' = (m v + h (F − K u)) / (m + h C), u' = u + h v'. Undamped, its energy is
 /// bounded (no drift) with a relative error of order h ω, its frequency exact to (h ω)²/24.
 /// Stability: h sqrt(k/m) < 2 for the mount's own stiffness and, for the explicit contact
-/// coupling, for the contact's tangent stiffness on the mounted mass (the configuration checks
-/// both at the plant's sub-step: mountStability()).
+/// coupling, (h ω)² + 2 h c/m < 4 with the contact's tangent stiffness and damping on the mounted
+/// mass and moments (the configuration checks both at the plant's sub-step: mountStability()).
 ///
 /// Shared by the in-process plant and the virtual rig (model::PlatformMechanics). SI units.
 /// step() is real-time safe (no allocation, never throws).
@@ -47,6 +47,9 @@ struct CompliantMountParams {
   Vec3 damping_Nms_per_rad = Vec3::Zero();       ///< C_r (>= 0)
   double mass_kg = 0.0;                          ///< m > 0: the mounted mechanism
   Vec3 inertia_kgm2 = Vec3::Zero();              ///< principal moments about M's axes at its origin (> 0)
+  /// Steps of the mount (and of the contact on it) per plant sub-step (>= 1): the explicit
+  /// coupling's stability bound holds for the sub-step / substeps (P interpolated in between).
+  int substeps = 1;
 };
 
 /// The mount's state after the last step, in A.
@@ -93,15 +96,18 @@ class CompliantMount {
   MountState state_;
 };
 
-/// The stability of the mount at the plant's sub-step h: h ω for the mount's own stiffest axis,
-/// and for the contact's stiffness k_contact (N/m, on the mass) and k_contact r² (on the smallest
-/// moment, r the contact's lever about the mount's centre). Stable below 2.
+/// The stability of the mount at the plant's sub-step h. Symplectic Euler on m x'' = −k x − c x'
+/// (the contact's stiffness and damping explicit) is stable for (h ω)² + 2 h c / m < 4, ω² = k/m.
+/// h_omega_mount: h ω of the mount's own stiffest axis; contact: sqrt((h² k + 2 h c) / m) for the
+/// contact's stiffness k_contact (N/m) and damping c_contact (N s/m) on the mass, and with k r²,
+/// c r² on the smallest moment (r the contact's lever about the mount's centre), the larger of
+/// the two. Stable when both are below 2.
 struct MountStability {
   double h_omega_mount = 0.0;
   double h_omega_contact = 0.0;
   [[nodiscard]] bool stable() const { return h_omega_mount < 2.0 && h_omega_contact < 2.0; }
 };
 [[nodiscard]] MountStability mountStability(const CompliantMountParams& p, double h_s, double contact_stiffness_N_per_m,
-                                            double lever_m);
+                                            double contact_damping_Ns_per_m, double lever_m);
 
 }  // namespace dockhil::contact

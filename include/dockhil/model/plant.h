@@ -94,7 +94,8 @@ class PlantError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-/// The compliant mount's stability at the plant's sub-step (contact::mountStability) with the
+/// The compliant mount's stability at its step (the plant's sub-step / mount.substeps;
+/// contact::mountStability) with the
 /// contact's tangent stiffness on the mounted body at the F/T sensor's force range shared evenly
 /// by the active mechanism's shapes (each on its stiffest passive shape), its lever the farthest
 /// active shape from the mount's centre. Zeros without a mount. PlatformMechanics refuses an
@@ -268,6 +269,8 @@ class PlatformMechanics {
   contact::CaptureLatch latch_;
   contact::CompliantMount mount_;
   double t_mount_ = 0.0;  ///< the mount's state time
+  Pose P_prev_;           ///< P in A and its twist at t_mount_ (the mount's sub-steps interpolate from there)
+  Twist P_twist_prev_;
   FtSensorModel sensor_;
   Pose A_in_base_inv_;
   Pose top_in_base_;
