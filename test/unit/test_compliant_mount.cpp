@@ -6,7 +6,8 @@
 // logarithmic decrement; the energy of an undamped mount with all six axes excited (gyroscopic
 // coupling included) bounded by h ω without drift; refusals; no allocation in the step. And the
 // mount in the plant (model::PlatformMechanics): a sphere pressed on the mounted face settles at
-// the series spring's force, the sensor reading the transmitted wrench, equal to the contact's.
+// the series spring's force, the sensor reading the transmitted wrench, equal to the contact's,
+// without allocating.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -212,6 +213,7 @@ TEST(CompliantMount, InThePlantTheSensorReadsTheSeriesSpringsForce) {
   pp.geometric.mount.frame_in_A.position_m = Vec3::Zero();  // the force's line through the centre
   pp.geometric.mount.mass_kg = 5.0;                          // stable on the 1e5 N/m contact at 0.1 ms
   pp.geometric.mount.inertia_kgm2 = Vec3(0.05, 0.05, 0.05);
+  pp.geometric.mount.substeps = 4;
   for (int i = 0; i < 3; ++i) {
     pp.geometric.mount.damping_Ns_per_m[i] = 300.0;  // the ball on the body ζ 0.2, the mount overdamped (0.15 s)
     pp.geometric.mount.damping_Nms_per_rad[i] = 2.0 * std::sqrt(120.0 * 0.05);
@@ -221,10 +223,18 @@ TEST(CompliantMount, InThePlantTheSensorReadsTheSeriesSpringsForce) {
   start.position_m = Vec3(0.0, 0.0, -0.001);  // 1 mm into the face at rest
   plant.reset(0.0, plant.topForPassiveInActive(start));
   const model::LegVector legs = kin.inverse(plant.topForPassiveInActive(start));
-  for (int k = 1; k <= 6000; ++k) {
+  for (int k = 1; k <= 5000; ++k) {
     plant.commandLegs((k - 1) * 1e-3, legs);
     plant.advance(k * 1e-3);
   }
+  // The plant's sub-steps with the mount (four steps each, P interpolated) allocate nothing.
+  testsupport::AllocationCounter allocations;
+  for (int k = 5001; k <= 6000; ++k) {
+    plant.commandLegs((k - 1) * 1e-3, legs);
+    plant.advance(k * 1e-3);
+  }
+  allocations.stop();
+  EXPECT_EQ(allocations.count(), 0);
   const Mat3 R = handRotation();
   const Mat3 C = R * Vec3(1000.0, 2000.0, 3000.0).cwiseInverse().asDiagonal() * R.transpose();
   const double f = 1e5 * 0.001 / (1.0 + 1e5 * C(2, 2));
