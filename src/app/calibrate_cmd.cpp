@@ -28,19 +28,18 @@ constexpr int kExitRigFault = 4;
 /// `cases` names each fingerprint for the messages.
 validation::RunResult runOverCan(const config::RigConfig& cfg, const model::StewartKinematics& kin,
                                  double connect_timeout_s,
-                                 const std::vector<std::pair<std::uint32_t, std::string>>* cases = nullptr) {
+                                 const std::vector<std::pair<std::uint32_t, std::string>>* cases = nullptr,
+                                 std::size_t case_index = 0) {
   Buses buses = openBuses(cfg);
   hil::SocketWaiter waiter(buses.raw);
   hil::CanRigOptions ro;
   ro.connect_timeout_s = connect_timeout_s;
   if (cases != nullptr) {
     ro.rig_case = true;
-    ro.rig_case_fingerprint = config::rigCaseFingerprint(cfg);
-    for (const auto& [fp, name] : *cases)
-      if (fp == ro.rig_case_fingerprint) {
-        ro.rig_case_name = name;
-        break;
-      }
+    // The case's fingerprint (with repeats the run's sensor.seed is the case's plus the run's
+    // offset: the rig, dockhil-vrig --session-seeds, seeds its sessions itself).
+    ro.rig_case_fingerprint = (*cases)[case_index].first;
+    ro.rig_case_name = (*cases)[case_index].second;
   }
   ro.master_clock = hil::steadySeconds;  // free clock: CANopen timeouts in wall time (as validate)
   hil::CanRig can_rig(cfg.can, buses.ports, waiter, ro);
@@ -62,7 +61,7 @@ double percent(const std::string& flag, const std::string& text) {
 
 int runJoint(const std::string& config, const std::vector<std::string>& overrides,
              const std::vector<std::string>& case_specs, const LoadedRig& base, validation::CalibrateOptions o,
-             const std::string& out, bool can, double connect_timeout_s) {
+             const std::string& out, bool can, double connect_timeout_s, bool repeats_given) {
   std::vector<LoadedRig> rigs;
   std::vector<validation::CalibrationCase> cases;
   rigs.reserve(case_specs.size());
@@ -92,9 +91,9 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
       throw UsageError("--case '" + cases[hit->first].name + "' and --case '" + cases[hit->second].name +
                        "' drive different rigs under one rig fingerprint (FNV-1a collision); the rig could not "
                        "tell them apart over CAN: change one of them");
-    o.run = [connect_timeout_s, &rig_cases](const config::RigConfig& c, const model::StewartKinematics& kin) {
-      return runOverCan(c, kin, connect_timeout_s, &rig_cases);
-    };
+    o.run = nullptr;
+    o.run_case = [connect_timeout_s, &rig_cases](const config::RigConfig& c, const model::StewartKinematics& kin,
+                                                 std::size_t i) { return runOverCan(c, kin, connect_timeout_s, &rig_cases, i); };
   }
   std::printf("dockhil calibrate: %s, %s backend, jointly over %zu cases, targets e_r <= %.3f %%, e_f <= %.3f %%, start: transport "
               "delay %.4f ms, S(s) %.4f Hz, zeta %.4f\n",
@@ -104,6 +103,12 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
   for (std::size_t i = 0; i < cases.size(); ++i)
     std::printf("  case %zu: %s (rig fingerprint 0x%08x)\n", i + 1, cases[i].name.c_str(),
                 static_cast<unsigned>(rig_cases[i].first));
+  if (o.repeats > 1)
+    std::printf("  %d runs per case and evaluation (%s), the search's k-th run on its case's sensor.seed + k: each case's "
+                "mean R and wnc +- their standard errors (e_r %% +- se / e_f %% +- se)\n",
+                o.repeats,
+                repeats_given ? "--repeats"
+                              : ("the recorded F/T noise " + std::to_string(cfg.measured_force_noise_N) + " N > 0.05 N").c_str());
   if (o.tune_transition && !cfg.lost_motion.any())
     std::printf("  --tune-transition: %s has no lost-motion stage (every half width 0): nothing to tune\n", cfg.file.c_str());
   std::printf("  %4s %10s %9s %8s %8s %s per case: e_r %% / e_f %%\n", "run", "delay ms", "fp Hz", "zeta", "kp",
@@ -116,7 +121,10 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
                 j.platform_damping_ratio, j.kp);
     if (o.tune_transition) std::printf("%8.3f ", j.lost_motion_transition * 1e3);
     for (const auto& s : j.cases) {
-      if (s.ok)
+      if (s.ok && s.repeats > 1)
+        std::printf(" %.3f+-%.3f/%.3f+-%.3f", 100 * s.rebound_error, 100 * s.rebound_se, 100 * s.frequency_error,
+                    100 * s.wnc_over_wn_se);
+      else if (s.ok)
         std::printf(" %.3f/%.3f", 100 * s.rebound_error, 100 * s.frequency_error);
       else
         std::printf(" failed(%s)", s.failure.c_str());
@@ -132,9 +140,16 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
     std::fprintf(stderr, "dockhil calibrate: %s\n", res.error.c_str());
     return 4;  // a hard error (the runs failed), not "targets not met"
   }
-  std::printf("  %s: transport delay %.4f ms, S(s) %.4f Hz, zeta %.5f, kp %.5f (worst case at %.2f x its target)\n",
-              res.converged ? "targets met" : "targets NOT met (best run kept)", res.best.transport_delay_s * 1e3,
-              res.best.platform_frequency_hz, res.best.platform_damping_ratio, res.best.kp, res.best.worst);
+  if (res.noise_limited)
+    std::printf("  stopped: every case's remaining error is below the standard error of its mean of %d runs; more --repeats "
+                "resolve less\n",
+                o.repeats);
+  std::printf("  %s: transport delay %.4f ms, S(s) %.4f Hz, zeta %.5f, kp %.5f (worst case at %.2f x its target%s)\n",
+              res.converged        ? "targets met"
+              : res.noise_limited ? "targets NOT met by the means, within their standard errors (best kept)"
+                                  : "targets NOT met (best run kept)", res.best.transport_delay_s * 1e3,
+              res.best.platform_frequency_hz, res.best.platform_damping_ratio, res.best.kp, res.best.worst,
+              o.repeats > 1 ? ", of the means" : "");
   std::ofstream f(out);
   if (!(f << withOverrides(validation::jointCalibrationYaml(
                                res, cfg, cases, std::filesystem::absolute(cfg.file).lexically_normal().string()),
@@ -171,7 +186,12 @@ const char* calibrateUsage() {
          "                       Default: 4 when the configuration records a noisy F/T sensor\n"
          "                       (compensation.measured_force_noise_N above 0.05 N, as identify\n"
          "                       writes it), else 1 (one run per iteration on sensor.seed).\n"
-         "                       Not with --case.\n"
+         "                       With --case: every case's evaluation (the Jacobian's too) the\n"
+         "                       mean of N runs, the search's k-th run on its case's sensor.seed\n"
+         "                       + k; a residual within its standard error is held, the\n"
+         "                       finite-difference steps widen with the noise, and the search\n"
+         "                       stops when every case's error is within its target or its\n"
+         "                       standard error (over CAN: dockhil-vrig --session-seeds).\n"
          "  --tune-transition    With --case: tune the lost-motion stage's transition too\n"
          "                       (compensation.lost_motion.transition_s), one value for all\n"
          "                       cases, within the loader's bounds (2 loop periods, half the\n"
@@ -234,18 +254,17 @@ int runCalibrateCommand(int argc, char** argv) {
   }
   if (o.tune_transition && case_specs.empty())
     throw UsageError("--tune-transition needs --case (it tunes one transition over several cases)");
-  if (repeats > 1 && !case_specs.empty())
-    throw UsageError("--repeats " + std::to_string(repeats) + " does not go with --case (a joint calibration runs each case once per evaluation)");
   LoadedRig loaded = loadRig(config, overrides);
   const config::RigConfig& cfg = loaded.cfg;
-  o.repeats = repeats > 0 ? repeats : case_specs.empty() ? validation::defaultCalibrationRepeats(cfg) : 1;
+  o.repeats = repeats > 0 ? repeats : validation::defaultCalibrationRepeats(cfg);
   if (can) {
     if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (needed for --backend can)");
     o.run = [connect_timeout_s](const config::RigConfig& c, const model::StewartKinematics& kin) {
       return runOverCan(c, kin, connect_timeout_s);
     };
   }
-  if (!case_specs.empty()) return runJoint(config, overrides, case_specs, loaded, o, out, can, connect_timeout_s);
+  if (!case_specs.empty())
+    return runJoint(config, overrides, case_specs, loaded, o, out, can, connect_timeout_s, repeats > 0);
   std::printf("dockhil calibrate: %s, %s backend, targets e_r <= %.3f %%, e_f <= %.3f %%, start: transport delay %.4f ms, kp %.4f\n",
               cfg.file.c_str(), can ? "can" : "in-process", 100 * o.target_rebound_error, 100 * o.target_frequency_error,
               cfg.compensation.transport_delay_s * 1e3, cfg.compensation.kp);

@@ -60,7 +60,9 @@ const char* kUsage =
     "  --session-seeds      Lockstep: the F/T noise of the n-th master session (0 the first) on\n"
     "                       sensor.seed + n, new noise every session as on a real rig (dockhil\n"
     "                       calibrate --repeats N --backend can: the search's k-th run on\n"
-    "                       sensor.seed + k, as in process). Default: every session on sensor.seed.\n"
+    "                       sensor.seed + k, as in process; with --case, n counts the sessions of\n"
+    "                       every case, each on its own case's sensor.seed + n). Default: every\n"
+    "                       session on sensor.seed.\n"
     "  --clock MODE         lockstep: advance one period per SYNC round and acknowledge it\n"
     "                       (deterministic; what `dockhil validate --backend can` needs);\n"
     "                       free: run in real time. Default: can.clock of the configuration.\n"
@@ -296,13 +298,14 @@ int run(const Options& o) {
   for (const auto* sp : buses.raw) pfds.push_back(pollfd{sp->fd(), POLLIN, 0});
 
   std::size_t current = 0;
+  int restarts_before = 0;  // session restarts counted by the rigs a case change replaced
   auto makeRig = [&](std::size_t k) {
     const app::LoadedRig& c = *cases[k];
     const model::Pose at = k == 0 ? start : config::scenarioStartPose(c.cfg, *c.kin);
     auto r = std::make_unique<vrig::VirtualRig>(c.cfg, *c.kin, ports, at);
     watch.attach(*r);
     r->emulateOnly(emulated);
-    r->setSessionSeeds(o.session_seeds);
+    r->setSessionSeeds(o.session_seeds, restarts_before);  // the process's session count goes on
     for (const auto& f : o.faults) r->schedule(f);
     r->powerOn();
     return r;
@@ -322,7 +325,6 @@ int run(const Options& o) {
     std::fflush(stdout);
   };
   std::unique_ptr<vrig::VirtualRig> rig_owner = makeRig(0);
-  int restarts_before = 0;  // session restarts counted by the rigs a case change replaced
   const bool lockstep = rig_owner->lockstep();
   vrig::VirtualRig* rig = rig_owner.get();
   if (!o.quiet) {

@@ -10,8 +10,12 @@
 namespace dockhil::validation {
 namespace {
 
-CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinematics& kin, int it, double delay,
-                        double kp, const CalibrateOptions& o) {
+/// One step: o.repeats runs of the experiment with `delay` and `kp`; with repeats, run k of them
+/// on sensor.seed + first_run + k (the search's run index).
+CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinematics& kin, int it,
+                        std::uint64_t first_run, double delay, double kp, const CalibrateOptions& o,
+                        const std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)>* run = nullptr) {
+  if (run == nullptr) run = &o.run;
   config::RigConfig c = cfg;
   c.compensation.transport_delay_s = delay;
   c.transport_delay_auto = false;
@@ -25,9 +29,9 @@ CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinema
   s.ok = true;
   for (int k = 0; k < n; ++k) {
     // One run: the configuration's seed (as before repeats); N runs: every run of the search the
-    // next seed (iteration it's runs (it - 1) N .. it N - 1).
-    if (n > 1) c.plant.sensor.seed = cfg.plant.sensor.seed + static_cast<std::uint64_t>((it - 1) * n + k);
-    const RunResult r = o.run ? o.run(c, kin) : runValidation(c, kin, false);
+    // next seed (the single-case search's iteration it: runs (it - 1) N .. it N - 1).
+    if (n > 1) c.plant.sensor.seed = cfg.plant.sensor.seed + first_run + static_cast<std::uint64_t>(k);
+    const RunResult r = *run ? (*run)(c, kin) : runValidation(c, kin, false);
     s.run_seed.push_back(c.plant.sensor.seed);
     if (!(r.metrics.ok && !r.rig_fault)) {
       s.ok = false;
@@ -93,7 +97,8 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
   double ss_r = 0.0, ss_w = 0.0;
   int dof = 0;
   for (int it = 1; it <= o.max_iterations; ++it) {
-    CalibrationStep s = runOnce(cfg, kin, it, delay, kp, o);
+    CalibrationStep s = runOnce(cfg, kin, it, static_cast<std::uint64_t>(it - 1) * static_cast<std::uint64_t>(std::max(1, o.repeats)),
+                                delay, kp, o);
     if (s.ok && s.repeats > 1) {
       for (std::size_t k = 0; k < s.run_rebound.size(); ++k) {
         ss_r += (s.run_rebound[k] - s.rebound) * (s.run_rebound[k] - s.rebound);
@@ -191,8 +196,20 @@ struct JointParams {
 };
 constexpr int kJointParams = 5;
 
+/// The runs' spread of one case pooled over the joint search (repeats): the sums of squares
+/// about each evaluation's means and their degrees of freedom.
+struct CasePool {
+  double ss_r = 0.0, ss_w = 0.0;
+  int dof = 0;
+  [[nodiscard]] double seR(int n) const { return dof > 0 ? std::sqrt(ss_r / dof / n) : 0.0; }
+  [[nodiscard]] double seW(int n) const { return dof > 0 ? std::sqrt(ss_w / dof / n) : 0.0; }
+};
+
+/// Every case once at x (o.repeats runs each). With repeats, the runs of case i on its
+/// sensor.seed + next_run + k (next_run advanced by the runs made), their spread added to
+/// pools[i], and the step's standard errors the pooled ones.
 JointStep evaluateJoint(const std::vector<CalibrationCase>& cases, const CalibrateOptions& o, int it,
-                        const JointParams& x, Eigen::VectorXd* residuals) {
+                        const JointParams& x, std::uint64_t& next_run, std::vector<CasePool>& pools) {
   JointStep j;
   j.iteration = it;
   j.transport_delay_s = x.delay_s;
@@ -200,7 +217,6 @@ JointStep evaluateJoint(const std::vector<CalibrationCase>& cases, const Calibra
   j.platform_damping_ratio = x.zeta;
   j.kp = x.kp;
   j.lost_motion_transition = x.transition;
-  if (residuals) residuals->resize(static_cast<Eigen::Index>(2 * cases.size()));
   for (std::size_t i = 0; i < cases.size(); ++i) {
     config::RigConfig c = *cases[i].cfg;
     c.compensation.platform.natural_frequency_hz = x.fp_hz;
@@ -220,31 +236,64 @@ JointStep evaluateJoint(const std::vector<CalibrationCase>& cases, const Calibra
       }
     }
     if (valid) {
-      s = runOnce(c, *cases[i].kin, it, x.delay_s, x.kp, o);
+      if (o.run_case) {
+        const std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> run =
+            [&o, i](const config::RigConfig& rc, const model::StewartKinematics& k) { return o.run_case(rc, k, i); };
+        s = runOnce(c, *cases[i].kin, it, next_run, x.delay_s, x.kp, o, &run);
+      } else {
+        s = runOnce(c, *cases[i].kin, it, next_run, x.delay_s, x.kp, o);
+      }
+      next_run += s.run_seed.size();
+      if (s.ok && s.repeats > 1) {
+        CasePool& p = pools[i];
+        for (std::size_t k = 0; k < s.run_rebound.size(); ++k) {
+          p.ss_r += (s.run_rebound[k] - s.rebound) * (s.run_rebound[k] - s.rebound);
+          p.ss_w += (s.run_wnc_over_wn[k] - s.wnc_over_wn) * (s.run_wnc_over_wn[k] - s.wnc_over_wn);
+        }
+        p.dof += s.repeats - 1;
+        s.rebound_se = p.seR(s.repeats);
+        s.wnc_over_wn_se = p.seW(s.repeats);
+      }
     } else {
       s.iteration = it;
       s.transport_delay_s = x.delay_s;
       s.failure = "parameters outside the valid range";
     }
     j.cases.push_back(s);
-    const double re = s.ok ? (s.rebound - 1.0) / o.target_rebound_error : 1e3;
-    const double fe = s.ok ? (s.wnc_over_wn - 1.0) / o.target_frequency_error : 1e3;
-    if (residuals) {
-      (*residuals)[static_cast<Eigen::Index>(2 * i)] = re;
-      (*residuals)[static_cast<Eigen::Index>(2 * i + 1)] = fe;
-    }
-    j.cost += re * re + fe * fe;
     j.worst = std::max(j.worst, s.ok ? score(s, o) : 1e300);
   }
   return j;
+}
+
+/// A step's residuals in target units, (R - 1)/target_er and (wnc/wn - 1)/target_ef per case (a
+/// failed case 1e3 each), and their sum of squares in `cost`. With standard errors (se_r[i],
+/// se_w[i] > 0: repeats) each is first moved towards 0 by its standard error, 0 within it.
+Eigen::VectorXd jointResiduals(const JointStep& j, const CalibrateOptions& o, const std::vector<double>* se_r,
+                               const std::vector<double>* se_w, double& cost) {
+  Eigen::VectorXd r(static_cast<Eigen::Index>(2 * j.cases.size()));
+  const auto shrink = [](double e, double se) { return std::copysign(std::max(0.0, std::abs(e) - se), e); };
+  cost = 0.0;
+  for (std::size_t i = 0; i < j.cases.size(); ++i) {
+    const CalibrationStep& s = j.cases[i];
+    double er = s.rebound - 1.0, ef = s.wnc_over_wn - 1.0;
+    if (se_r != nullptr) er = shrink(er, (*se_r)[i]);
+    if (se_w != nullptr) ef = shrink(ef, (*se_w)[i]);
+    const double re = s.ok ? er / o.target_rebound_error : 1e3;
+    const double fe = s.ok ? ef / o.target_frequency_error : 1e3;
+    r[static_cast<Eigen::Index>(2 * i)] = re;
+    r[static_cast<Eigen::Index>(2 * i + 1)] = fe;
+    cost += re * re + fe * fe;
+  }
+  return r;
 }
 
 }  // namespace
 
 JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases, const CalibrateOptions& options,
                                       const std::function<void(const JointStep&)>& report) {
-  CalibrateOptions o = options;
-  o.repeats = 1;  // the cases' own seeds (repeats are the single-case search's)
+  const CalibrateOptions& o = options;
+  const int n_rep = std::max(1, o.repeats);
+  const bool noisy = n_rep > 1;
   JointCalibrationResult res;
   if (cases.empty()) {
     res.error = "no cases";
@@ -268,12 +317,39 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
     return q;
   };
   int evals = 0;
-  Eigen::VectorXd r;
-  const auto eval = [&](int it, const JointParams& p, Eigen::VectorXd* rv) {
-    res.runs += static_cast<int>(cases.size());
-    return evaluateJoint(cases, o, it, p, rv);
+  std::uint64_t next_run = 0;  // with repeats: the search's next run (its seed offset)
+  std::vector<CasePool> pools(cases.size());
+  std::vector<double> se_r(cases.size(), 0.0), se_w(cases.size(), 0.0);
+  const auto eval = [&](int it, const JointParams& p) {
+    res.runs += static_cast<int>(cases.size()) * n_rep;
+    JointStep j = evaluateJoint(cases, o, it, p, next_run, pools);
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+      se_r[i] = pools[i].seR(n_rep);
+      se_w[i] = pools[i].seW(n_rep);
+    }
+    return j;
   };
-  JointStep cur = eval(++evals, x, &r);
+  // The residuals as measured, and (with repeats) shrunk by the present standard errors: the
+  // steps and the trials' comparison use the shrunk ones, the Jacobian the measured ones.
+  double cost_unused = 0.0;
+  const auto raw = [&](const JointStep& j) { return jointResiduals(j, o, nullptr, nullptr, cost_unused); };
+  const auto shrunk = [&](const JointStep& j, double& cost) {
+    return noisy ? jointResiduals(j, o, &se_r, &se_w, cost) : jointResiduals(j, o, nullptr, nullptr, cost);
+  };
+  // With repeats: every case's mean within each target or within its standard error.
+  const auto held = [&](const JointStep& j) {
+    for (std::size_t i = 0; i < j.cases.size(); ++i) {
+      const CalibrationStep& s = j.cases[i];
+      if (!s.ok || std::abs(s.rebound - 1.0) > std::max(o.target_rebound_error, se_r[i]) ||
+          std::abs(s.wnc_over_wn - 1.0) > std::max(o.target_frequency_error, se_w[i]))
+        return false;
+    }
+    return true;
+  };
+  JointStep cur = eval(++evals, x);
+  double cur_cost = 0.0;
+  Eigen::VectorXd r = shrunk(cur, cur_cost);
+  cur.cost = cur_cost;
   res.steps.push_back(cur);
   if (report) report(cur);
   res.best = cur;
@@ -283,21 +359,47 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       if (!s.ok) res.error += ": " + s.failure;
     return res;
   }
-  double lambda = 1e-2;
+  // With repeats the damping never falls below 1 (kJointNoisyLambdaMin): the directions the cases
+  // hardly tell apart (delay against S(s)'s phase) have small curvature, and there a step is the
+  // noise's; with lambda 1 each is at most half its Gauss-Newton length along a parameter.
+  double lambda = noisy ? kJointNoisyLambdaMin : 1e-2;
+  Eigen::MatrixXd J_sum = Eigen::MatrixXd::Zero(r.size(), n_par);  // repeats: the estimates' sum
+  int j_count = 0;
   for (int it = 1; it <= o.max_iterations && cur.worst > 1.0; ++it) {
+    if (noisy && held(cur)) {
+      res.noise_limited = true;
+      break;
+    }
+    // With repeats the finite-difference steps are widened so that a column is a slope (see
+    // kJointNoisyStepPerSe); without, the noise-free steps.
+    double h = 1.0;
+    if (noisy)
+      for (std::size_t i = 0; i < cases.size(); ++i)
+        h = std::max({h, kJointNoisyStepPerSe * se_r[i] / o.target_rebound_error,
+                      kJointNoisyStepPerSe * se_w[i] / o.target_frequency_error});
+    const Eigen::VectorXd r_meas = noisy ? raw(cur) : r;
     Eigen::MatrixXd J(r.size(), n_par);
     for (int k = 0; k < n_par; ++k) {
       // Forward difference; a case that faults there (its residual 1e3 is no slope) -> backward,
       // then half steps; none usable: the parameter is held this iteration (a zero column).
       J.col(k).setZero();
       for (const double d : {1.0, -1.0, 0.5, -0.5}) {
-        Eigen::VectorXd rk;
-        if (eval(evals, shifted(x, k, d), &rk).worst >= 1e300) continue;
-        J.col(k) = (rk - r) / d;  // per unit of scale[k]
+        const JointStep jk = eval(evals, shifted(x, k, d * h));
+        if (jk.worst >= 1e300) continue;
+        J.col(k) = (raw(jk) - r_meas) / (d * h);  // per unit of scale[k]
         break;
       }
     }
+    if (noisy) {  // the mean of the iterations' estimates: the slopes hardly move, the noise averages
+      J_sum += J;
+      ++j_count;
+      J = J_sum / j_count;
+    }
     const Eigen::MatrixXd A = J.transpose() * J;
+    if (noisy) {  // the residuals shrunk by the standard errors as they stand now
+      r = shrunk(cur, cur_cost);
+      cur.cost = cur_cost;
+    }
     const Eigen::VectorXd g = J.transpose() * r;
     bool accepted = false;
     for (int tries = 0; tries < 6 && !accepted; ++tries) {
@@ -309,14 +411,36 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       // Stay within the start's delay window.
       trial.delay_s = std::clamp(trial.delay_s, std::max(0.0, c0.transport_delay_s - o.max_delay_change_s),
                                  c0.transport_delay_s + o.max_delay_change_s);
-      Eigen::VectorXd rt;
-      JointStep t = eval(++evals, trial, &rt);
-      if (t.worst < 1e300 && t.cost < cur.cost) {  // never a trial where a case faulted
+      JointStep t = eval(++evals, trial);
+      double t_cost = 0.0;
+      const Eigen::VectorXd rt = shrunk(t, t_cost);
+      t.cost = t_cost;
+      if (noisy) {  // the present step compared with the same standard errors
+        r = shrunk(cur, cur_cost);
+        cur.cost = cur_cost;
+      }
+      // With repeats both costs are noisy: a trial is refused only when it is worse by more than
+      // twice the standard deviation of the difference of the two costs (a step in the mean
+      // Jacobian's descent direction that the noise made look worse is still taken); the
+      // search cannot stall on one lucky draw of the present step.
+      double allowance = 0.0;
+      if (noisy && t.worst < 1e300) {
+        double v = 0.0;
+        for (std::size_t i = 0; i < cases.size(); ++i) {
+          const double s[2] = {se_r[i] / o.target_rebound_error, se_w[i] / o.target_frequency_error};
+          for (int q = 0; q < 2; ++q) {
+            const auto at = static_cast<Eigen::Index>(2 * i + static_cast<std::size_t>(q));
+            v += 4.0 * (r[at] * r[at] + rt[at] * rt[at]) * s[q] * s[q] + 4.0 * s[q] * s[q] * s[q] * s[q];
+          }
+        }
+        allowance = 2.0 * std::sqrt(v);
+      }
+      if (t.worst < 1e300 && t.cost < cur.cost + allowance) {  // never a trial where a case faulted
         accepted = true;
         x = trial;
         r = rt;
         cur = t;
-        lambda = std::max(lambda / 3.0, 1e-6);
+        lambda = std::max(lambda / 3.0, noisy ? kJointNoisyLambdaMin : 1e-6);
         res.steps.push_back(cur);
         if (report) report(cur);
         if (cur.worst < res.best.worst) res.best = cur;
@@ -327,6 +451,7 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
     if (!accepted) break;  // no descent left
   }
   res.converged = res.best.worst <= 1.0;
+  if (noisy && !res.converged && held(cur)) res.noise_limited = true;
   return res;
 }
 
@@ -337,10 +462,20 @@ std::string jointCalibrationYaml(const JointCalibrationResult& r, const config::
                      (r.converged ? "targets met" : "targets NOT met") + ":\n" +
                      "# dockhil-calibrate: runs " + std::to_string(r.runs) + ", targets_met " + (r.converged ? "yes" : "no") + "\n";
   char buf[512];
+  const int n = r.best.cases.empty() ? 1 : r.best.cases.front().repeats;
+  if (n > 1) {
+    std::snprintf(buf, sizeof buf, "# Each case's evaluation the mean of %d runs (new sensor noise each), +- its standard error%s.\n", n,
+                  r.noise_limited ? "; stopped where every remaining error was below its standard error" : "");
+    text += buf;
+  }
   for (std::size_t i = 0; i < cases.size() && i < r.best.cases.size(); ++i) {
     const auto& s = r.best.cases[i];
-    std::snprintf(buf, sizeof buf, "#   %s: R %.6f, e_r %.4f %%, e_f %.4f %%\n", cases[i].name.c_str(), s.rebound,
-                  100 * s.rebound_error, 100 * s.frequency_error);
+    if (n > 1)
+      std::snprintf(buf, sizeof buf, "#   %s: R %.6f +- %.6f, e_r %.4f %%, e_f %.4f +- %.4f %%\n", cases[i].name.c_str(),
+                    s.rebound, s.rebound_se, 100 * s.rebound_error, 100 * s.frequency_error, 100 * s.wnc_over_wn_se);
+    else
+      std::snprintf(buf, sizeof buf, "#   %s: R %.6f, e_r %.4f %%, e_f %.4f %%\n", cases[i].name.c_str(), s.rebound,
+                    100 * s.rebound_error, 100 * s.frequency_error);
     text += buf;
   }
   std::snprintf(buf, sizeof buf,

@@ -277,6 +277,13 @@ int VirtualRig::poll() {
   return handled;
 }
 
+void VirtualRig::setSessionSeeds(bool on, int sessions_before) {
+  session_seeds_ = on;
+  sessions_before_ = sessions_before;
+  mech_.setSensorSeed(cfg_.plant.sensor.seed +
+                      static_cast<std::uint64_t>(on ? sessions_before_ + session_restarts_ : 0));
+}
+
 void VirtualRig::handle(int bus, const io::CanFrame& frame) {
   ++stats_.frames_received;
   if (frame.error) {
@@ -289,7 +296,8 @@ void VirtualRig::handle(int bus, const io::CanFrame& frame) {
   if (lockstep_ && stats_.ticks > 0 && !frame.extended && !frame.rtr && frame.len == 1 && frame.data[0] == 0 &&
       frame.id == io::kCobHeartbeatBase + cfg_.can.master.master_node_id) {
     ++session_restarts_;
-    if (session_seeds_) mech_.setSensorSeed(cfg_.plant.sensor.seed + static_cast<std::uint64_t>(session_restarts_));
+    if (session_seeds_)
+      mech_.setSensorSeed(cfg_.plant.sensor.seed + static_cast<std::uint64_t>(sessions_before_ + session_restarts_));
     powerOn();
     ++stats_.frames_received;  // this frame, counted in the new session
   }

@@ -71,7 +71,7 @@ expect 2 "--repeats needs a whole number from 1 to 100, not '0'" -- calibrate --
 expect 2 "--repeats needs a whole number from 1 to 100, not '-3'" -- calibrate --repeats -3 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a whole number from 1 to 100, not '2.5'" -- calibrate --repeats 2.5 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a value" -- calibrate --repeats
-expect 2 "--repeats 3 does not go with --case" -- calibrate --repeats 3 --case contact.stiffness_N_per_m=5e4 --out "$tmp/x.yaml"
+expect 2 "--repeats needs a whole number from 1 to 100, not '101'" -- calibrate --repeats 101 --case contact.stiffness_N_per_m=5e4 --out "$tmp/x.yaml"
 expect 2 "compensation.measured_force_noise_N: expected a number >= 0" -- \
   validate --config "$tmp/noisy.yaml" --set compensation.measured_force_noise_N=-1
 # Two cases that drive different rigs under one rig fingerprint (an FNV-1a collision found by

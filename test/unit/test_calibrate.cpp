@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -428,6 +429,194 @@ TEST(Calibrate, RepeatsOnANoisySensorCalibrateCloserToTheNoiseFreeRig) {
     }
   }
   EXPECT_LT(score[1], score[0]) << "repeats 4: " << score[1] << " x the targets on average, repeats 1: " << score[0];
+}
+
+
+/// The joint search's runs as the test sees them (through CalibrateOptions::run).
+struct SeenRun {
+  std::size_t rig = 0;  ///< which case (CalibrateOptions::run_case's index)
+  std::uint64_t seed = 0;
+  double delay = 0.0, fp = 0.0, zeta = 0.0, rebound = 0.0, wnc_over_wn = 0.0;
+};
+
+/// Two cases of the reference rig for a short joint search: the start 0.5 ms long (not met)
+/// and a 5e4 N/m spring, 0.9 s each (the contacts and rebound windows), as vcan_calibrate_joint.sh.
+struct TwoCases {
+  config::RigConfig c0, c1;
+  model::StewartGeometry geo;
+  TwoCases() {
+    const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+    const std::vector<std::string> start{"compensation.transport_delay_s=0.0035", "scenario.duration_s=0.9"};
+    std::tie(c0, geo) = loadWithPlatform(ref, start);
+    std::vector<std::string> ov = start;
+    ov.push_back("contact.stiffness_N_per_m=5e4");
+    c1 = loadWithPlatform(ref, ov).first;
+  }
+};
+
+/// One independent run of case `cfg` with a step's parameters on `seed`, as a user would set
+/// them with --set.
+RunResult runAt(config::RigConfig c, const model::StewartKinematics& kin, const JointStep& j, std::uint64_t seed) {
+  c.compensation.transport_delay_s = j.transport_delay_s;
+  c.transport_delay_auto = false;
+  c.compensation.kp = j.kp;
+  c.compensation.platform.natural_frequency_hz = j.platform_frequency_hz;
+  c.compensation.platform.damping_ratio = j.platform_damping_ratio;
+  c.plant.sensor.seed = seed;
+  return runValidation(c, kin, false);
+}
+
+// calibrate --case --repeats (issue 9, calibrating under noise): every case's evaluation is the
+// mean of N runs, the search's k-th run (over cases and evaluations, the Jacobian's too) on the
+// case's sensor.seed + k. Checked against a second method: the first evaluation's means and
+// pooled standard errors recomputed by hand from N separate validation runs of each case at the
+// step's parameters on the seeds the rule gives (42 + 3 i + k); every run the search made had
+// the next seed; every accepted step's mean is that of the runs it made; the runs counted.
+TEST(Calibrate, JointRepeatsAreTheMeansOfSeparateRunsOnTheSearchsConsecutiveSeeds) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  CalibrateOptions o;
+  o.adjust_kp = false;
+  o.max_iterations = 1;
+  o.repeats = 3;
+  std::vector<SeenRun> seen;
+  o.run_case = [&](const config::RigConfig& c, const model::StewartKinematics& k, std::size_t i) {
+    const RunResult r = runValidation(c, k, false);
+    seen.push_back({i, c.plant.sensor.seed, c.compensation.transport_delay_s,
+                    c.compensation.platform.natural_frequency_hz, c.compensation.platform.damping_ratio, r.metrics.rebound,
+                    r.metrics.wnc_radps / r.metrics.wn_radps});
+    return r;
+  };
+  const std::vector<CalibrationCase> cases{{"start", &t.c0, &kin}, {"5e4", &t.c1, &kin}};
+  const JointCalibrationResult res = calibrateJoint(cases, o);
+  ASSERT_TRUE(res.error.empty()) << res.error;
+  ASSERT_EQ(static_cast<std::size_t>(res.runs), seen.size());
+  ASSERT_GE(seen.size(), 2u * 3u * (1u + 3u + 1u));  // the start, 3 Jacobian columns, one trial at least
+  const std::uint64_t seed0 = t.c0.plant.sensor.seed;
+  ASSERT_EQ(t.c1.plant.sensor.seed, seed0);
+  for (std::size_t k = 0; k < seen.size(); ++k) EXPECT_EQ(seen[k].seed, seed0 + k) << k;
+  for (std::size_t k = 0; k < seen.size(); ++k) EXPECT_EQ(seen[k].rig, (k / 3) % 2) << k;  // case 0's 3, case 1's 3, ...
+  EXPECT_NE(seen[0].rebound, seen[1].rebound) << "the repeats ran on the same noise";
+
+  // The first evaluation by hand: separate runs, means, the standard error of one evaluation's
+  // spread (2 degrees of freedom): s^2 = sum of squares / 2, se = s / sqrt(3).
+  const JointStep& first = res.steps.front();
+  ASSERT_EQ(first.cases.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const config::RigConfig& c = i == 0 ? t.c0 : t.c1;
+    double r[3], w[3];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const RunResult v = runAt(c, kin, first, seed0 + 3 * i + k);
+      ASSERT_TRUE(v.metrics.ok) << v.failure;
+      r[k] = v.metrics.rebound;
+      w[k] = v.metrics.wnc_radps / v.metrics.wn_radps;
+    }
+    const double mr = (r[0] + r[1] + r[2]) / 3.0, mw = (w[0] + w[1] + w[2]) / 3.0;
+    const double ssr = (r[0] - mr) * (r[0] - mr) + (r[1] - mr) * (r[1] - mr) + (r[2] - mr) * (r[2] - mr);
+    const double ssw = (w[0] - mw) * (w[0] - mw) + (w[1] - mw) * (w[1] - mw) + (w[2] - mw) * (w[2] - mw);
+    const CalibrationStep& s = first.cases[i];
+    ASSERT_TRUE(s.ok) << s.failure;
+    EXPECT_EQ(s.repeats, 3);
+    EXPECT_NEAR(s.rebound, mr, 1e-12) << i;
+    EXPECT_NEAR(s.wnc_over_wn, mw, 1e-12) << i;
+    EXPECT_NEAR(s.rebound_se, std::sqrt(ssr / 2.0 / 3.0), 1e-12) << i;
+    EXPECT_NEAR(s.wnc_over_wn_se, std::sqrt(ssw / 2.0 / 3.0), 1e-12) << i;
+    EXPECT_NEAR(s.rebound_error, std::abs(mr - 1.0), 1e-12) << i;
+    EXPECT_GT(s.rebound_se, 0.0);
+  }
+  // Every accepted step: its means are those of the runs it made (the three runs of its case at
+  // its parameters, on the seeds the step records).
+  for (const JointStep& j : res.steps)
+    for (std::size_t i = 0; i < 2; ++i) {
+      const std::size_t rig = i;
+      double sum = 0.0;
+      std::vector<std::uint64_t> seeds;
+      for (const SeenRun& x : seen)
+        if (x.rig == rig && x.delay == j.transport_delay_s && x.fp == j.platform_frequency_hz &&
+            x.zeta == j.platform_damping_ratio) {
+          sum += x.rebound;
+          seeds.push_back(x.seed);
+        }
+      ASSERT_EQ(seeds.size(), 3u) << "step " << j.iteration << " case " << i;
+      EXPECT_EQ(seeds, j.cases[i].run_seed);
+      EXPECT_NEAR(j.cases[i].rebound, sum / 3.0, 1e-12);
+    }
+  const std::string yaml = jointCalibrationYaml(res, t.c0, cases, "base.yaml");
+  EXPECT_NE(yaml.find("# dockhil-calibrate: runs " + std::to_string(seen.size()) + ", "), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("the mean of 3 runs"), std::string::npos) << yaml;
+}
+
+// Without repeats the joint search is the one of before: every run on its case's own
+// sensor.seed, and each evaluation's figures exactly those of a separate validation run of the
+// case at the step's parameters (the noise-free path compared bit for bit).
+TEST(Calibrate, JointWithOneRepeatRunsEveryCaseOnItsOwnSeed) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  CalibrateOptions o;
+  o.adjust_kp = false;
+  o.max_iterations = 1;
+  std::vector<std::uint64_t> seeds;
+  o.run = [&](const config::RigConfig& c, const model::StewartKinematics& k) {
+    seeds.push_back(c.plant.sensor.seed);
+    return runValidation(c, k, false);
+  };
+  const std::vector<CalibrationCase> cases{{"start", &t.c0, &kin}, {"5e4", &t.c1, &kin}};
+  const JointCalibrationResult res = calibrateJoint(cases, o);
+  ASSERT_TRUE(res.error.empty()) << res.error;
+  EXPECT_FALSE(res.noise_limited);
+  EXPECT_EQ(static_cast<std::size_t>(res.runs), seeds.size());
+  for (const std::uint64_t s : seeds) EXPECT_EQ(s, t.c0.plant.sensor.seed);
+  for (const JointStep& j : res.steps)
+    for (std::size_t i = 0; i < 2; ++i) {
+      const RunResult v = runAt(i == 0 ? t.c0 : t.c1, kin, j, t.c0.plant.sensor.seed);
+      const CalibrationStep& s = j.cases[i];
+      EXPECT_EQ(s.repeats, 1);
+      EXPECT_EQ(s.rebound, v.metrics.rebound) << j.iteration << " " << i;
+      EXPECT_EQ(s.wnc_over_wn, v.metrics.wnc_radps / v.metrics.wn_radps) << j.iteration << " " << i;
+      EXPECT_EQ(s.rebound_se, 0.0);
+    }
+}
+
+// The joint stopping rule on runs whose R the test prescribes (o.run returns them; wnc = wn), as
+// for the single-case search: both cases' means 0.2 % off the 0.1 % target, with a standard
+// error (by hand 0.00238) larger than that: noise, the search stops after the first evaluation,
+// noise-limited, targets not met; the same means with a small spread (0.00029): a bias, the
+// search goes on (Jacobian runs and a trial follow).
+TEST(Calibrate, JointRepeatsStopWhenEveryCaseIsWithinItsStandardError) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  for (const bool wide : {true, false}) {
+    const std::vector<double> rs = wide ? std::vector<double>{0.999, 1.005, 0.997, 1.007}
+                                        : std::vector<double>{1.0015, 1.0025, 1.0015, 1.0025};
+    std::size_t k = 0;
+    CalibrateOptions o;
+    o.repeats = 4;
+    o.max_iterations = 1;
+    o.adjust_kp = false;
+    o.run = [&](const config::RigConfig&, const model::StewartKinematics&) {
+      RunResult r;
+      r.metrics.ok = true;
+      r.metrics.rebound = rs[k++ % 4];
+      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+      r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
+      return r;
+    };
+    const std::vector<CalibrationCase> cases{{"start", &t.c0, &kin}, {"5e4", &t.c1, &kin}};
+    const JointCalibrationResult res = calibrateJoint(cases, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    EXPECT_FALSE(res.converged);
+    for (const CalibrationStep& s : res.steps.front().cases) {
+      EXPECT_NEAR(s.rebound, 1.002, 1e-12);
+      EXPECT_NEAR(s.rebound_se, wide ? std::sqrt(68e-6 / 12.0) : std::sqrt(1e-6 / 12.0), 1e-12);
+    }
+    EXPECT_EQ(res.noise_limited, wide);
+    if (wide) {
+      EXPECT_EQ(k, 8u);  // one evaluation of two cases, four runs each
+      EXPECT_NE(jointCalibrationYaml(res, t.c0, cases, "base.yaml").find("below its standard error"), std::string::npos);
+    } else {
+      EXPECT_GE(k, 8u * (1u + 3u + 1u));  // the Jacobian's three columns and a trial
+    }
+  }
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 /// plant model) or, through CalibrateOptions::run, each run over CAN against dockhil-vrig or the
 /// real rig and its spring device.
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -42,13 +43,20 @@ struct CalibrateOptions {
   /// (k = 0, 1, ... over all iterations, iteration i's repeats k = (i-1) N .. i N - 1) on
   /// sensor.seed + k, new noise every run as on a real rig (where the seed means nothing and the
   /// physical run is repeated); the search then stops when what remains to adjust is below the
-  /// standard error of the mean (CalibrationResult::noise_limited). Single-case search only.
+  /// standard error of the mean (CalibrationResult::noise_limited). The joint search
+  /// (calibrateJoint) likewise: every case's evaluation the mean of N runs, the search's k-th run
+  /// (over all cases and evaluations, the Jacobian's too) on that case's sensor.seed + k.
   int repeats = 1;
   /// One collision–rebound run with the iteration's configuration (its compensation set);
   /// empty: in process, runValidation(cfg, kinematics, false). `dockhil calibrate --backend can`
   /// runs each over CAN, a new master session on the rig. May throw (e.g. rig::RigError when the
   /// rig does not answer): the search stops and the exception propagates.
   std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> run;
+  /// Joint search only, instead of `run` when set: the same, also given the run's case (its index
+  /// in calibrateJoint's cases). With repeats the run's sensor.seed is the case's plus the run's
+  /// offset, so the run's own configuration no longer names its case (over CAN the rig-case
+  /// fingerprint is the case's, calibrate --case --backend can).
+  std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&, std::size_t)> run_case;
 };
 
 /// calibrate's default repeats for a configuration that records a noisy F/T sensor.
@@ -118,12 +126,26 @@ struct JointStep {
 
 struct JointCalibrationResult {
   bool converged = false;  ///< every case within both targets
+  /// With repeats: the search stopped because every case's mean misses each target by no more
+  /// than its standard error (see calibrateJoint): what remains is below what the repeats resolve.
+  bool noise_limited = false;
   std::vector<JointStep> steps;
   JointStep best;
   bool tuned_transition = false;   ///< the lost-motion transition was a parameter (options.tune_transition)
-  int runs = 0;  ///< collision-rebound runs made (every evaluation, Jacobian ones too, times the cases)
+  int runs = 0;  ///< collision-rebound runs made (every evaluation, Jacobian ones too, times the cases and repeats)
   std::string error;
 };
+
+/// calibrateJoint with repeats: the finite-difference step per parameter, in units of the
+/// noise-free step, per standard error of the noisiest residual (in target units). The
+/// residuals move ~2 target units per noise-free step (0.05 ms of delay: R by 0.002); 3 per se
+/// puts a column ~4 times above the noise of the difference of two means (sqrt(2) se).
+inline constexpr double kJointNoisyStepPerSe = 3.0;
+/// calibrateJoint with repeats: the Levenberg-Marquardt damping's start and floor (without
+/// repeats 1e-2 and 1e-6). Measured at 0.5 N, 4 repeats, three cases, seeds 100/110/120: floor 1
+/// left the noise-free e_r at 0.133 % on average over the three cases, floor 0.3 at 0.141 %; the
+/// noise-free floor let the search walk to 6 ms / 16.5 Hz on one seed.
+inline constexpr double kJointNoisyLambdaMin = 1.0;
 
 /// Joint calibration over several cases (other masses, stiffnesses, approach speeds): the
 /// physically meaningful terms shared by every case — the predicted transport delay and S(s)'s
@@ -136,6 +158,23 @@ struct JointCalibrationResult {
 /// "Stiff contacts"). Each
 /// case's compensation starts from its own configuration's; the parameters are set the same in
 /// all. Stops when every case meets both targets or after `options.max_iterations` LM steps.
+/// With options.repeats N > 1 (a noisy sensor) each case's R and wnc/wn are the means of N runs
+/// with their standard errors (the runs' spread pooled per case over the search's evaluations,
+/// as the single-case search pools it), and
+///   - a residual is shrunk towards 0 by its standard error (|mean - 1| - se, 0 within it), so a
+///     term the repeats cannot tell from the noise is held, in the steps and in the cost the
+///     trials are compared on;
+///   - the finite-difference steps are widened to kJointNoisyStepPerSe times the largest
+///     residual standard error (in target units; at least the noise-free steps), so that a
+///     column is a slope rather than the difference of two noises, and the Jacobian used is the
+///     mean of the iterations' estimates;
+///   - a trial is refused only when its cost exceeds the present step's by more than twice the
+///     standard deviation of the difference of two such costs, and the damping stays at or above
+///     kJointNoisyLambdaMin;
+///   - the search stops (JointCalibrationResult::noise_limited) when every residual is within
+///     its target or its standard error.
+/// With repeats 1 the search is the one without repeats, run for run.
+
 [[nodiscard]] JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
                                                     const CalibrateOptions& options,
                                                     const std::function<void(const JointStep&)>& report = {});

@@ -123,8 +123,12 @@ class VirtualRig {
   /// On: the F/T noise of the rig's n-th master session (n = sessionRestarts(), 0 the first) is
   /// seeded with sensor.seed + n, new noise every session as on a real rig (dockhil calibrate
   /// --repeats: the search's k-th run on sensor.seed + k, as in process). Off (default): every
-  /// session re-seeds with sensor.seed, the same noise each.
-  void setSessionSeeds(bool on) { session_seeds_ = on; }
+  /// session re-seeds with sensor.seed, the same noise each. `sessions_before`: the master
+  /// sessions other rigs of the same process ran before this one (dockhil-vrig --case: a case
+  /// change mounts a new rig), so that n counts every session of the process: the n-th on this
+  /// rig's sensor.seed + sessions_before + n, from the next powerOn() (dockhil calibrate --case
+  /// --repeats: the joint search's k-th run on its case's sensor.seed + k).
+  void setSessionSeeds(bool on, int sessions_before = 0);
   /// Lockstep: the newest rig-case request since the last call (io/rig_case.h), its expected
   /// fingerprint in `fingerprint`. The rig itself cannot change its hardware: its owner (dockhil-vrig
   /// with a case list) answers, with io::encodeRigCaseReply on the acknowledgement's bus.
@@ -188,6 +192,7 @@ class VirtualRig {
   double t_ = 0.0;
   int session_restarts_ = 0;
   bool session_seeds_ = false;
+  int sessions_before_ = 0;  ///< setSessionSeeds: sessions of earlier rigs
   bool case_request_ = false;        ///< a rig-case request arrived (takeCaseRequest)
   std::uint32_t case_request_fp_ = 0;
 
