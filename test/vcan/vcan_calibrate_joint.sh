@@ -48,6 +48,43 @@ for a, b in zip(can, loc):
             print(f"evaluation {int(a[0])} column {i}: can {x} vs in process {y}"); bad = 1
 sys.exit(bad)
 PY
+# --repeats over CAN (issue 9, calibrating under noise): against dockhil-vrig --case --session-seeds
+# the n-th session of the process (over both cases) runs on its case's sensor.seed + n, as the
+# in-process joint search's n-th run: every evaluation's per-case means and standard errors equal
+# the in-process ones to the printed digits, and the repeats differ (a standard error > 0).
+RARGS=("${ARGS[@]}" --repeats 2)
+vcan_with_rig "$VRIG" "$tmp/rig_r.out" --case "$CASE" --session-seeds -- \
+  "$DOCKHIL" calibrate "${RARGS[@]}" --backend can --out "$tmp/can_r.yaml" >"$tmp/can_r.out" 2>&1
+rc=$?
+cat "$tmp/can_r.out"
+[ "$rc" -le 1 ] || bad "calibrate --case --repeats 2 --backend can exit $rc"
+"$DOCKHIL" calibrate "${RARGS[@]}" --out "$tmp/local_r.yaml" >"$tmp/local_r.out" 2>&1
+[ "$?" -le 1 ] || bad "in-process calibrate --repeats 2"
+if /usr/bin/python3 - "$tmp/can_r.out" "$tmp/local_r.out" <<'PY'; then ok "CAN repeats equal the in-process repeats (joint)"; else
+import re, sys
+f = r"([\d.]+)"
+row = re.compile(r"^\s+(\d+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+((?:\s*[\d.]+\+-[\d.]+/[\d.]+\+-[\d.]+)+)\s*$")
+def runs(path):
+    out = []
+    for m in map(row.match, open(path)):
+        if m:
+            vals = [float(x) for x in re.findall(r"[\d.]+", m.group(6))]
+            out.append([float(x) for x in m.groups()[:5]] + vals)
+    return out
+can, loc = runs(sys.argv[1]), runs(sys.argv[2])
+if len(can) < 1 or len(can) != len(loc):
+    print(f"evaluations: can {len(can)}, in process {len(loc)}"); sys.exit(1)
+bad = 0
+tol = [0, 2e-4, 2e-4, 2e-5, 2e-5] + [2e-3] * 8
+for a, b in zip(can, loc):
+    if not a[6] > 0.0:
+        print(f"evaluation {int(a[0])}: standard error 0 over CAN: the sessions ran on one noise"); bad = 1
+    for i, (x, y) in enumerate(zip(a, b)):
+        if abs(x - y) > tol[i] + 1e-12:
+            print(f"evaluation {int(a[0])} column {i}: can {x} vs in process {y}"); bad = 1
+sys.exit(bad)
+PY
+  bad "CAN repeats differ (joint)"; cat "$tmp/local_r.out"; tail -20 "$tmp/rig_r.out"; fi
 # A rig without the case: refused at the session that needs it, before any SYNC.
 out=$(vcan_with_rig "$VRIG" "$tmp/rig2.out" -- "$DOCKHIL" calibrate "${ARGS[@]}" --backend can --connect-timeout 5 \
   --out "$tmp/x.yaml" 2>&1)
