@@ -51,8 +51,10 @@ PY
 # --repeats over CAN (issue 9, calibrating under noise): against dockhil-vrig --case --session-seeds
 # the n-th session of the process (over both cases) runs on its case's sensor.seed + n, as the
 # in-process joint search's n-th run: every evaluation's per-case means and standard errors equal
-# the in-process ones to the printed digits, and the repeats differ (a standard error > 0).
-RARGS=("${ARGS[@]}" --repeats 2)
+# the in-process ones to the printed digits, and the repeats differ (a standard error > 0). Targets
+# of 100 % end the search at its first evaluation: 2 cases x 2 repeats = 4 sessions, the second
+# case's on a rig mounted after two sessions of the first (seeds + 2, + 3).
+RARGS=("${ARGS[@]}" --repeats 2 --target-er 100 --target-ef 100)
 vcan_with_rig "$VRIG" "$tmp/rig_r.out" --case "$CASE" --session-seeds -- \
   "$DOCKHIL" calibrate "${RARGS[@]}" --backend can --out "$tmp/can_r.yaml" >"$tmp/can_r.out" 2>&1
 rc=$?
