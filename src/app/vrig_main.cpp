@@ -376,10 +376,13 @@ int run(const Options& o) {
       }
     }
     // Lockstep with a silent master (killed, hung): the rig clock goes on in real time, as a real
-    // rig's does, so that the drives' heartbeat consumers can act (--free-after-idle). Only when
-    // this poll found no frame waiting: a guest that stalled for longer than S (the master alive,
-    // its frames queued) takes them first instead of going free under a live master.
-    if (lockstep && !went_free && n == 0 && o.free_after_idle_s > 0.0 && watch.anyEnabled() &&
+    // rig's does, so that the drives' heartbeat consumers can act (--free-after-idle). The frames
+    // waiting are handled first: a guest that stalled for longer than S (the master alive, its
+    // frames queued) takes them instead of going free under a live master.
+    if (went_free) rig->advanceTo(free_rig0 + (now - free_wall0));
+    handled += rig->poll();
+    if (handled > 0) last_frame = now;
+    if (lockstep && !went_free && handled == 0 && o.free_after_idle_s > 0.0 && watch.anyEnabled() &&
         now - last_frame > o.free_after_idle_s) {
       went_free = true;
       free_wall0 = now;
@@ -391,9 +394,6 @@ int run(const Options& o) {
         std::fflush(stdout);
       }
     }
-    if (went_free) rig->advanceTo(free_rig0 + (now - free_wall0));
-    handled += rig->poll();
-    if (handled > 0) last_frame = now;
     std::uint32_t asked = 0;
     if (rig->takeCaseRequest(asked)) {
       // A master asks for a rig case (io/rig_case.h): the first of the list that matches is
