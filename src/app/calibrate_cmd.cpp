@@ -141,8 +141,8 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
     return 4;  // a hard error (the runs failed), not "targets not met"
   }
   if (res.noise_limited)
-    std::printf("  stopped: every case's remaining error is below the standard error of its mean of %d runs; more --repeats "
-                "resolve less\n",
+    std::printf("  the step kept: every case's remaining error is below the standard error of its mean of %d runs; more "
+                "--repeats resolve smaller errors\n",
                 o.repeats);
   std::printf("  %s: transport delay %.4f ms, S(s) %.4f Hz, zeta %.5f, kp %.5f (worst case at %.2f x its target%s)\n",
               res.converged        ? "targets met"
@@ -307,7 +307,7 @@ int runCalibrateCommand(int argc, char** argv) {
   }
   if (res.noise_limited)
     std::printf("  stopped: what remains to adjust is below the standard error of the mean of %d runs (R %.6f +- %.6f, "
-                "wnc/wn %.6f +- %.6f); more --repeats resolve less\n",
+                "wnc/wn %.6f +- %.6f); more --repeats resolve smaller errors\n",
                 res.best.repeats, res.steps.back().rebound, res.steps.back().rebound_se, res.steps.back().wnc_over_wn,
                 res.steps.back().wnc_over_wn_se);
   std::printf("  %s: transport delay %.4f ms, kp %.5f (e_r %.4f %%, e_f %.4f %%%s)\n",

@@ -321,8 +321,9 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
   std::vector<CasePool> pools(cases.size());
   std::vector<double> se_r(cases.size(), 0.0), se_w(cases.size(), 0.0);
   const auto eval = [&](int it, const JointParams& p) {
-    res.runs += static_cast<int>(cases.size()) * n_rep;
-    JointStep j = evaluateJoint(cases, o, it, p, next_run, pools);
+    const std::uint64_t before = next_run;  // the runs made, not those asked for (a case out of
+    JointStep j = evaluateJoint(cases, o, it, p, next_run, pools);  // range runs none, a failed one stops early)
+    res.runs += static_cast<int>(next_run - before);
     for (std::size_t i = 0; i < cases.size(); ++i) {
       se_r[i] = pools[i].seR(n_rep);
       se_w[i] = pools[i].seW(n_rep);
@@ -366,10 +367,7 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
   Eigen::MatrixXd J_sum = Eigen::MatrixXd::Zero(r.size(), n_par);  // repeats: the estimates' sum
   int j_count = 0;
   for (int it = 1; it <= o.max_iterations && cur.worst > 1.0; ++it) {
-    if (noisy && held(cur)) {
-      res.noise_limited = true;
-      break;
-    }
+    if (noisy && held(cur)) break;  // what remains is below what the repeats resolve
     // With repeats the finite-difference steps are widened so that a column is a slope (see
     // kJointNoisyStepPerSe); without, the noise-free steps.
     double h = 1.0;
@@ -451,7 +449,9 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
     if (!accepted) break;  // no descent left
   }
   res.converged = res.best.worst <= 1.0;
-  if (noisy && !res.converged && held(cur)) res.noise_limited = true;
+  // Of the step written (the best), not of the last one: the two differ when the search ended on
+  // its iteration limit or on no descent after a better step.
+  res.noise_limited = noisy && !res.converged && held(res.best);
   return res;
 }
 
@@ -465,8 +465,10 @@ std::string jointCalibrationYaml(const JointCalibrationResult& r, const config::
   const int n = r.best.cases.empty() ? 1 : r.best.cases.front().repeats;
   if (n > 1) {
     std::snprintf(buf, sizeof buf, "# Each case's evaluation the mean of %d runs (new sensor noise each), +- its standard error%s.\n", n,
-                  r.noise_limited ? "; stopped where every remaining error was below its standard error" : "");
+                  r.noise_limited ? "; every remaining error of the step written below its standard error" : "");
     text += buf;
+    text += "# The step written: the accepted one whose worst mean error was lowest, chosen on noisy means\n"
+            "# (its figures read better than a fresh set of runs at it would; dockhil validate --repeat checks them).\n";
   }
   for (std::size_t i = 0; i < cases.size() && i < r.best.cases.size(); ++i) {
     const auto& s = r.best.cases[i];

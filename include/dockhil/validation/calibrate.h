@@ -126,13 +126,14 @@ struct JointStep {
 
 struct JointCalibrationResult {
   bool converged = false;  ///< every case within both targets
-  /// With repeats: the search stopped because every case's mean misses each target by no more
-  /// than its standard error (see calibrateJoint): what remains is below what the repeats resolve.
+  /// With repeats: the step written (best) misses each target, in every case, by no more than
+  /// that case's standard error: what remains is below what the repeats resolve. (The search
+  /// stops once the present step is so; it may also have ended on its iteration limit.)
   bool noise_limited = false;
   std::vector<JointStep> steps;
   JointStep best;
   bool tuned_transition = false;   ///< the lost-motion transition was a parameter (options.tune_transition)
-  int runs = 0;  ///< collision-rebound runs made (every evaluation, Jacobian ones too, times the cases and repeats)
+  int runs = 0;  ///< collision-rebound runs made (every evaluation, Jacobian ones too; none for a case out of range, a failed case's up to its failure)
   std::string error;
 };
 
@@ -168,11 +169,15 @@ inline constexpr double kJointNoisyLambdaMin = 1.0;
 ///     residual standard error (in target units; at least the noise-free steps), so that a
 ///     column is a slope rather than the difference of two noises, and the Jacobian used is the
 ///     mean of the iterations' estimates;
-///   - a trial is refused only when its cost exceeds the present step's by more than twice the
-///     standard deviation of the difference of two such costs, and the damping stays at or above
-///     kJointNoisyLambdaMin;
-///   - the search stops (JointCalibrationResult::noise_limited) when every residual is within
-///     its target or its standard error.
+///   - a trial is refused only when its cost exceeds the present step's by more than an
+///     allowance, twice the standard deviation the difference of two costs of *unshrunk*
+///     residuals would have (4 mu^2 s^2 + 2 s^4 per squared term). The costs compared are of shrunk
+///     residuals, whose spread near the optimum is about a third of that, so the allowance is
+///     wide: at 0.5 N every trial measured was taken (review, session 8), and the search is in
+///     effect a damped walk along the mean Jacobian's descent that ends on the stop below or
+///     on the iteration limit. The damping stays at or above kJointNoisyLambdaMin;
+///   - the search stops when every residual is within its target or its standard error (checked
+///     from the first evaluation on, when a case's pool has only N - 1 degrees of freedom).
 /// With repeats 1 the search is the one without repeats, run for run.
 
 [[nodiscard]] JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
