@@ -259,6 +259,7 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
     }
     a.finish();
   }
+  std::string mount_at;  // contact.mount.mass_kg, for the mount's stability check once the sensor is read
   {
     Reader c = root.child("contact");
     // Optional: the spring–rebound device (the reference) or the mechanisms' geometry (FCL).
@@ -269,6 +270,7 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
       cfg.plant.geometric =
           readGeometricContact(c, std::filesystem::path(doc->fileOf("contact.active")).parent_path().string(),
                                cfg.plant.substep_s);
+      if (cfg.plant.geometric.mount.enabled) mount_at = c.child("mount").locate("mass_kg");
     } else {
       const std::string mode = c.choice("mode", {"unilateral", "bilateral"});
       cfg.plant.contact.mode = mode == "unilateral" ? model::ContactMode::kUnilateral : model::ContactMode::kBilateral;
@@ -307,6 +309,9 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
     }
     s.finish();
   }
+  // The compliant mount's explicit coupling at the sensor's range (PlatformMechanics refuses it too).
+  if (const contact::MountStability ms = model::mountStabilityAtRange(cfg.plant); !mount_at.empty() && !ms.stable())
+    throw ConfigError(mount_at + ": " + model::mountStabilityMessage(cfg.plant, ms));
   std::string lost_motion_at;  // where compensation.lost_motion.half_width_m is, for the leg-limit check
   {
     Reader c = root.child("compensation");
@@ -572,6 +577,18 @@ std::string rigCaseKey(const RigConfig& cfg) {
     for (double x : {g.law.stiffness, g.law.exponent, g.law.damping_Ns_per_m, g.law.hc_alpha_s_per_m, g.law.friction_mu,
                      g.law.friction_v_eps_mps, g.merge_angle_rad})
       f.num(x);
+    const auto& m = g.mount;  // the compliant mount changes what the sensor reads and the contact's pose
+    f.num(m.enabled ? 1.0 : 0.0);
+    if (m.enabled) {
+      f.pose(m.frame_in_A);
+      f.vec(m.stiffness_N_per_m);
+      f.vec(m.stiffness_Nm_per_rad);
+      f.vec(m.damping_Ns_per_m);
+      f.vec(m.damping_Nms_per_rad);
+      f.num(m.mass_kg);
+      f.vec(m.inertia_kgm2);
+      f.num(static_cast<double>(m.substeps));
+    }
   }
   const auto& l = p.latch;
   f.num(l.enabled ? 1.0 : 0.0);

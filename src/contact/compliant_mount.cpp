@@ -21,14 +21,21 @@ MountFrequencies mountFrequencies(const CompliantMountParams& p) {
   return f;
 }
 
-MountStability mountStability(const CompliantMountParams& p, double h_s, double contact_stiffness_N_per_m,
-                              double contact_damping_Ns_per_m, double lever_m) {
+MountStability mountStability(const CompliantMountParams& p, double h_s, const MountLoad* loads, std::size_t n_loads) {
   MountStability s;
-  if (!p.enabled) return s;
+  if (!p.enabled || !(p.mass_kg > 0.0) || !(p.inertia_kgm2.minCoeff() > 0.0)) return s;
   const MountFrequencies f = mountFrequencies(p);
-  s.h_omega_mount = h_s * std::max(f.translation_radps.maxCoeff(), f.rotation_radps.maxCoeff());
-  const double a = h_s * h_s * contact_stiffness_N_per_m + 2.0 * h_s * contact_damping_Ns_per_m;
-  s.h_omega_contact = std::sqrt(std::max(a / p.mass_kg, a * lever_m * lever_m / p.inertia_kgm2.minCoeff()));
+  const double w_mount = std::max(f.translation_radps.maxCoeff(), f.rotation_radps.maxCoeff());
+  s.h_omega_mount = h_s * w_mount;
+  double k_w = 0.0, c_w = 0.0;  // Σ k_i w_i, Σ c_i w_i
+  for (std::size_t i = 0; i < n_loads; ++i) {
+    const double r = loads[i].lever_m;
+    const double w = 1.0 / p.mass_kg + r * r / p.inertia_kgm2.minCoeff();
+    k_w += loads[i].stiffness_N_per_m * w;
+    c_w += loads[i].damping_Ns_per_m * w;
+  }
+  s.h_omega_contact = std::sqrt(h_s * h_s * k_w + 2.0 * h_s * c_w);
+  s.h_omega = std::sqrt(h_s * h_s * (w_mount * w_mount + k_w) + 2.0 * h_s * c_w);
   return s;
 }
 

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
+#include <vector>
 
 namespace dockhil::model {
 namespace {
@@ -334,46 +336,91 @@ PlatformMechanics::PlatformMechanics(const PlantParams& params, const StewartKin
                        std::to_string(b.h_omega) + ", must be < 2");
     if (mount_.enabled()) {
       const contact::MountStability m = mountStabilityAtRange(params);
-      if (!m.stable())
-        throw PlantError("contact.mount: unstable at the mount's step h " + std::to_string(params.substep_s / std::max(1, params.geometric.mount.substeps)) +
-                         " s: h omega of the mount " + std::to_string(m.h_omega_mount) + ", of the contact on the mounted body " +
-                         std::to_string(m.h_omega_contact) + " (at the sensor's force range split over the active shapes: the contact's tangent stiffness and damping), "
-                         "must be < 2: raise contact.mount.mass_kg / inertia_kgm2 or substeps, or soften the mount");
+      if (!m.stable()) throw PlantError("contact.mount: " + mountStabilityMessage(params, m));
     }
   }
 }
 
+std::string mountStabilityMessage(const PlantParams& params, const contact::MountStability& m) {
+  const auto g = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.4g", x);
+    return std::string(b);
+  };
+  return "the compliant mount is unstable at its step h = " + g(params.substep_s / std::max(1, params.geometric.mount.substeps)) +
+         " s: h omega " + g(m.h_omega) + " (the mount's own " + g(m.h_omega_mount) +
+         ", the contact, its friction and the latch on the mounted body " + g(m.h_omega_contact) +
+         ", at the sensor's force range shared by the active shapes), must be < 2: raise mass_kg / inertia_kgm2 or "
+         "substeps, or soften the mount";
+}
+
+namespace {
+
+// The farthest point of a shape from its own frame's origin (a bounding radius): the box's
+// half-diagonal, a mesh's farthest vertex, a halfspace's extent (0 without one: see below).
+double shapeBound(const contact::ShapeSpec& s) {
+  using contact::ShapeType;
+  switch (s.type) {
+    case ShapeType::kSphere: return s.radius_m;
+    case ShapeType::kBox: return 0.5 * s.box_size_m.norm();
+    case ShapeType::kCylinder:
+    case ShapeType::kCone: return std::hypot(s.radius_m, 0.5 * s.length_m);
+    case ShapeType::kCapsule: return s.radius_m + 0.5 * s.length_m;
+    case ShapeType::kHalfspace: return s.extent_radius_m;
+    case ShapeType::kConeShell: return std::hypot(std::max(s.radius_m, s.throat_radius_m), s.length_m);
+    case ShapeType::kMesh: {
+      double r = 0.0;
+      for (const Vec3& v : contact::loadMesh(s.mesh_file, s.mesh_scale).vertices) r = std::max(r, v.norm());
+      return r;
+    }
+  }
+  return 0.0;
+}
+
+}  // namespace
+
 contact::MountStability mountStabilityAtRange(const PlantParams& params) {
   const contact::GeometricContactParams& g = params.geometric;
   if (!g.mount.enabled) return {};
-  // The contact's stiffness on the mounted body: the sensor's force range (beyond it the run ends
-  // on saturation) shared evenly by every active shape, each on its stiffest passive shape; the
-  // tangent stiffness of a power law n K^(1/n) F^((n-1)/n) per shape, summed, and its damping.
+  // The contact on the mounted body at the sensor's force range (the plant ends the run beyond
+  // it: PlatformMechanics::mountOverload()) shared evenly by the active shapes; each active shape
+  // on every passive shape it can touch (a jaw in a V-groove touches both faces) at that share:
+  // the tangent stiffness n K^(1/n) F^((n-1)/n) of a power law, its damping (Hunt–Crossley's
+  // α F), and the regularised friction's slope μ F / v_ε, at the shape's bounding lever about the
+  // mount's centre (its frame's distance + its bounding radius + its prescribed stroke; an active
+  // halfspace without an extent: the reach of the passive shape it touches about P's origin).
+  // The latch (on the mechanism) at its point's lever.
   const contact::ContactLaw& law = g.law;
   const double n = law.law == contact::NormalLaw::kLinear ? 1.0 : law.exponent;
   const auto n_active = static_cast<double>(g.active.shapes.size());
   const double f_each = params.sensor.range_force_N / std::max(1.0, n_active);
-  double k_sum = 0.0, c_sum = 0.0, lever = 0.0;
-  for (std::size_t a = 0; a < g.active.shapes.size(); ++a) {
-    const contact::ShapeSpec& sa = g.active.shapes[a];
-    double k_max = 0.0;
-    for (const contact::ShapeSpec& sp : g.passive.shapes) {
+  const Vec3 c = g.mount.frame_in_A.position_m;
+  std::vector<contact::MountLoad> loads;
+  std::vector<double> passive_bound;
+  for (const contact::ShapeSpec& sp : g.passive.shapes) passive_bound.push_back(sp.pose.position_m.norm() + shapeBound(sp) + sp.motion.stroke_m);
+  const auto curvature = [](const contact::ShapeSpec& s) {
+    if (s.curvature_radius_m > 0.0) return s.curvature_radius_m;
+    return s.type == contact::ShapeType::kSphere || s.type == contact::ShapeType::kCapsule ? s.radius_m : 0.0;
+  };
+  for (const contact::ShapeSpec& sa : g.active.shapes) {
+    const double lever_a = (sa.pose.position_m - c).norm() + shapeBound(sa) + sa.motion.stroke_m;
+    for (std::size_t q = 0; q < g.passive.shapes.size(); ++q) {
+      const contact::ShapeSpec& sp = g.passive.shapes[q];
       if (sa.type == contact::ShapeType::kHalfspace && sp.type == contact::ShapeType::kHalfspace) continue;
-      const auto radius = [](const contact::ShapeSpec& s) {
-        if (s.curvature_radius_m > 0.0) return s.curvature_radius_m;
-        return s.type == contact::ShapeType::kSphere || s.type == contact::ShapeType::kCapsule ? s.radius_m : 0.0;
-      };
       const double K = law.stiffness > 0.0 ? law.stiffness
-                                           : contact::hertzStiffness(g.active.material, radius(sa), g.passive.material, radius(sp));
+                                           : contact::hertzStiffness(g.active.material, curvature(sa), g.passive.material, curvature(sp));
       if (!std::isfinite(K) || !(K > 0.0)) continue;
-      k_max = std::max(k_max, n == 1.0 ? K : n * std::pow(K, 1.0 / n) * std::pow(f_each, (n - 1.0) / n));
+      contact::MountLoad l;
+      l.stiffness_N_per_m = n == 1.0 ? K : n * std::pow(K, 1.0 / n) * std::pow(f_each, (n - 1.0) / n);
+      l.damping_Ns_per_m = law.law == contact::NormalLaw::kHuntCrossley ? law.hc_alpha_s_per_m * f_each : law.damping_Ns_per_m;
+      if (law.friction_mu > 0.0 && law.friction_v_eps_mps > 0.0) l.damping_Ns_per_m += law.friction_mu * f_each / law.friction_v_eps_mps;
+      l.lever_m = lever_a;
+      if (sa.type == contact::ShapeType::kHalfspace && sa.extent_radius_m <= 0.0) l.lever_m += passive_bound[q];
+      loads.push_back(l);
     }
-    k_sum += k_max;
-    // The contact's damping at that force: a linear or Hertz law's c, Hunt–Crossley's α F.
-    c_sum += law.law == contact::NormalLaw::kHuntCrossley ? law.hc_alpha_s_per_m * f_each : law.damping_Ns_per_m;
-    lever = std::max(lever, (sa.pose.position_m - g.mount.frame_in_A.position_m).norm() + sa.radius_m);
   }
-  return contact::mountStability(g.mount, params.substep_s / std::max(1, g.mount.substeps), k_sum, c_sum, lever);
+  if (params.latch.enabled) loads.push_back({params.latch.stiffness_N_per_m, params.latch.damping_Ns_per_m, (params.latch.point_in_A - c).norm()});
+  return contact::mountStability(g.mount, params.substep_s / std::max(1, g.mount.substeps), loads.data(), loads.size());
 }
 
 Pose PlatformMechanics::topForPassiveInActive(const Pose& P_in_A) const {
@@ -388,7 +435,11 @@ void PlatformMechanics::reset(double t_s, const Pose& top_in_base) {
   if (geometric_) geometric_->resetBuffer(t_s);
   latch_.reset();
   mount_.reset();
+  mount_overload_ = MountOverload{};
+  mount_overload_.limit_N = params_.sensor.range_force_N;
   t_mount_ = t_s;
+  // The mount's interpolation starts at the new pose (top_in_base_ is already the new top; and
+  // update() at h = 0 evaluates at P itself: no interpolated pose reaches the stateful latch).
   P_prev_ = passiveInActive();
   P_twist_prev_ = Twist{};
   update(t_s, kin_.inverse(top_in_base), LegVector::Zero());
@@ -437,16 +488,18 @@ void PlatformMechanics::update(double t_s, const LegVector& lengths_m, const Leg
   const int n = std::max(1, params_.geometric.mount.substeps);
   const double h = t_s > t_mount_ ? (t_s - t_mount_) / n : 0.0;
   for (int j = 1; j <= n; ++j) {
-    const double s = static_cast<double>(j) / n;
+    // Step j advances the body from t_{j-1} to t_j under the load at t_{j-1} (explicit): P and
+    // its twist at t_{j-1}, s = (j-1)/n (with h = 0, at reset, P at t_s).
+    const double s = h > 0.0 ? static_cast<double>(j - 1) / n : 1.0;
     Pose P_j = P_in_A;
     Twist tw_j = P_twist_in_A_;
-    if (j < n) {
+    if (s < 1.0) {
       P_j.position_m = P_prev_.position_m + s * (P_in_A.position_m - P_prev_.position_m);
       P_j.orientation = P_prev_.orientation.slerp(s, P_in_A.orientation);
       tw_j.linear_mps = P_twist_prev_.linear_mps + s * (P_twist_in_A_.linear_mps - P_twist_prev_.linear_mps);
       tw_j.angular_radps = P_twist_prev_.angular_radps + s * (P_twist_in_A_.angular_radps - P_twist_prev_.angular_radps);
     }
-    const double t_j = j < n ? t_mount_ + j * h : t_s;
+    const double t_j = h > 0.0 ? t_mount_ + (j - 1) * h : t_s;
     const Pose body_in_A = mount_.bodyInA();
     const Pose A_in_body = body_in_A.inverse();
     const Pose P_in_body = A_in_body * P_j;
@@ -455,6 +508,14 @@ void PlatformMechanics::update(double t_s, const LegVector& lengths_m, const Leg
     P_twist_in_body.linear_mps = A_in_body.orientation * (tw_j.linear_mps - body_at_P.linear_mps);
     P_twist_in_body.angular_radps = A_in_body.orientation * (tw_j.angular_radps - body_at_P.angular_radps);
     Wrench on_body = geometric_->evaluate(t_j, P_in_body, P_twist_in_body).on_active_in_A;
+    // The stability check's assumption: the contact force within the sensor's range.
+    if (const double f = on_body.force_N.norm(); !(f <= mount_overload_.limit_N)) {
+      if (mount_overload_.count == 0) {
+        mount_overload_.first_time_s = t_j;
+        mount_overload_.first_force_N = f;
+      }
+      ++mount_overload_.count;
+    }
     if (params_.latch.enabled) {
       const Wrench& l = latch_.evaluate(t_j, P_in_body, P_twist_in_body).on_active_in_A;
       on_body.force_N += l.force_N;

@@ -118,6 +118,23 @@ bool PlantRig::endCycle() {
   legs_at_sync_ = plant_.legs().measured();  // a drive reports its encoder (whole counts) as sampled at SYNC
   ++cycles_;
   plant_.advance(static_cast<double>(cycles_) * params_.period_s);
+  // The compliant mount's validity (the simulator's own limit, as a rig's overload would be):
+  // the true contact force beyond the sensor's range its stability check assumes.
+  if (const model::PlatformMechanics::MountOverload& o = plant_.mechanics().mountOverload(); o.count > overloads_seen_) {
+    overloads_seen_ = o.count;
+    if (!in_.fault.active()) {
+      rig::RigFault& f = in_.fault;
+      f.kind = rig::RigFaultKind::kSensorSaturated;
+      f.index = -1;
+      f.value = o.first_force_N;
+      f.limit = o.limit_N;
+      std::snprintf(f.text, sizeof f.text,
+                    "plant: contact force %.4g N at t %.4f s beyond sensor.range_force_N %.4g N (contact.mount's stability assumption)",
+                    o.first_force_N, o.first_time_s, o.limit_N);
+      phase_ = rig::DrivePhase::kFaulted;
+      hold();
+    }
+  }
   if (phase_ == rig::DrivePhase::kOperational && have_pending_) {
     const model::LegVector actual = plant_.legs().measured();
     for (int i = 0; i < model::kNumLegs; ++i) {

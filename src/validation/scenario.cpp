@@ -373,19 +373,13 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
     spec.home_given = true;
     spec.home_P_in_A = root.pose("platform_home_P_in_A");
   }
+  std::string mount_at;  // contact.mount.mass_kg, for the mount's stability check once the latch is read
   {
     Reader c = root.child("contact");
     if (c.choice("model", {"geometric"}) == "geometric") {
       cfg.plant.contact_model = model::ContactModel::kGeometric;
       cfg.plant.geometric = config::readGeometricContact(c, dir, cfg.plant.substep_s);
-      // The compliant mount's explicit coupling to the contact (PlatformMechanics refuses it too).
-      if (const contact::MountStability ms = model::mountStabilityAtRange(cfg.plant); !ms.stable()) {
-        c.child("mount").fail("mass_kg", "the compliant mount is unstable at its step h = " + fmt(cfg.plant.substep_s / cfg.plant.geometric.mount.substeps) +
-                                             " s: h omega of the mount " + fmt(ms.h_omega_mount) +
-                                             ", of the contact on the mounted body " + fmt(ms.h_omega_contact) +
-                                             " (the contact's tangent stiffness and damping at the sensor's force range shared by the active shapes), "
-                                             "must be < 2: raise mass_kg / inertia_kgm2 or substeps, or soften the mount");
-      }
+      if (cfg.plant.geometric.mount.enabled) mount_at = c.child("mount").locate("mass_kg");
     }
     c.finish();
     // Prescribed shape motions count from the start of the run, which follows the tare.
@@ -433,6 +427,10 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
     }
     c.finish();
   }
+  // The compliant mount's explicit coupling to the contact and the latch (PlatformMechanics
+  // refuses it too).
+  if (const contact::MountStability ms = model::mountStabilityAtRange(cfg.plant); !mount_at.empty() && !ms.stable())
+    throw config::ConfigError(mount_at + ": " + model::mountStabilityMessage(cfg.plant, ms));
   if (root.has("figures")) {
     for (auto& f : root.sequenceOfMaps("figures")) {
       spec.figures.push_back(readFigure(f));

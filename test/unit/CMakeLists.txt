@@ -9,7 +9,7 @@ dockhil_add_test(NAME test_leg_effects SOURCES test_leg_effects.cpp LIBS dockhil
 # Geometric contact (FCL) against Hertz theory, cone geometry, conservation and symmetry.
 dockhil_add_test(NAME test_contact SOURCES test_contact.cpp LIBS dockhil::contact ALLOC_COUNTER LABELS unit)
 dockhil_add_test(NAME test_capture_latch SOURCES test_capture_latch.cpp LIBS dockhil::contact ALLOC_COUNTER LABELS unit)
-dockhil_add_test(NAME test_compliant_mount SOURCES test_compliant_mount.cpp LIBS dockhil::plant ALLOC_COUNTER LABELS unit)
+dockhil_add_test(NAME test_compliant_mount SOURCES test_compliant_mount.cpp LIBS dockhil::plant dockhil::sim ALLOC_COUNTER LABELS unit)
 # The plant with the geometric contact selected against the spring-rebound device.
 dockhil_add_test(NAME test_contact_plant SOURCES test_contact_plant.cpp LIBS dockhil::plant LABELS unit)
 # Scenario files (loading, figures) and the runner against the seed-002 validation run.

@@ -15,6 +15,7 @@
 #include "dockhil/contact/compliant_mount.h"
 #include "dockhil/contact/geometric_contact.h"
 #include "dockhil/model/plant.h"
+#include "dockhil/sim/plant_rig.h"
 #include "support/alloc_counter.h"
 #include "support/hand_platform.h"
 
@@ -164,16 +165,59 @@ TEST(CompliantMount, RefusesBadParametersAndDisabledIsRigid) {
   off.step(1e-4, Wrench{Vec3(1.0, 2.0, 3.0), Vec3::Zero()});
   EXPECT_EQ(off.state().displacement_m, Vec3::Zero());
   EXPECT_EQ(off.bodyInA().position_m, Vec3::Zero());
-  // Stability: the mount's own h ω and the contact's on the mass and the smallest moment.
-  const MountStability s = mountStability(params(0.0), 1e-4, 1e8, 0.0, 0.1);
-  EXPECT_NEAR(s.h_omega_contact, 1e-4 * std::sqrt(1e8 * 0.01 / 0.004), 1e-12);  // the rotation: 1.58
-  EXPECT_NEAR(s.h_omega_mount, 1e-4 * std::sqrt(120.0 / 0.006), 1e-12);
-  EXPECT_TRUE(s.stable());
-  EXPECT_FALSE(mountStability(params(0.0), 1e-4, 2e8, 0.0, 0.1).stable());  // 2.24
-  // A contact damper adds 2 h c: 1e8 N/m with 5000 N s/m on the moment at 0.1 m:
-  // (1e-8 1e8 + 2e-4 5000) 0.01 / 0.004 = 5, sqrt 2.24: unstable although h ω alone is 1.58.
-  EXPECT_NEAR(mountStability(params(0.0), 1e-4, 1e8, 5000.0, 0.1).h_omega_contact, std::sqrt(5.0), 1e-12);
-  EXPECT_FALSE(mountStability(params(0.0), 1e-4, 1e8, 5000.0, 0.1).stable());
+  // Stability: one figure for the mount's own stiffness and the loads, a load at lever r moving
+  // its point through the translation and the rotation: w = 1/m + r²/I_min = 2 + 2.5 = 4.5.
+  const double w_mount2 = 120.0 / 0.006;  // the stiffest axis, k_r z / I_z
+  const MountLoad stiff{1e8, 0.0, 0.1};
+  const MountStability s = mountStability(params(0.0), 1e-4, &stiff, 1);
+  EXPECT_NEAR(s.h_omega_contact, 1e-4 * std::sqrt(1e8 * 4.5), 1e-12);  // 2.12: unstable (translation 1.41, rotation 1.58 apart)
+  EXPECT_NEAR(s.h_omega_mount, 1e-4 * std::sqrt(w_mount2), 1e-12);
+  EXPECT_NEAR(s.h_omega, 1e-4 * std::sqrt(w_mount2 + 1e8 * 4.5), 1e-12);
+  EXPECT_FALSE(s.stable());
+  const MountLoad softer{4e7, 0.0, 0.1};  // 1e-8 (2e4 + 1.8e8) = 1.8002: 1.34
+  EXPECT_NEAR(mountStability(params(0.0), 1e-4, &softer, 1).h_omega, std::sqrt(1.8002), 1e-12);
+  EXPECT_TRUE(mountStability(params(0.0), 1e-4, &softer, 1).stable());
+  // A damper adds 2 h c w: 2500 N s/m at 0.1 m: 1.8002 + 2e-4 2500 4.5 = 4.0502: unstable.
+  const MountLoad damped{4e7, 2500.0, 0.1};
+  EXPECT_NEAR(mountStability(params(0.0), 1e-4, &damped, 1).h_omega, std::sqrt(4.0502), 1e-12);
+  EXPECT_FALSE(mountStability(params(0.0), 1e-4, &damped, 1).stable());
+  // Two loads add (a jaw on both faces of a groove): 2 x 1.8 = 3.6 + 2e-4: 1.897, stable; three not.
+  const MountLoad two[] = {softer, softer}, three[] = {softer, softer, softer};
+  EXPECT_NEAR(mountStability(params(0.0), 1e-4, two, 2).h_omega, std::sqrt(3.6002), 1e-12);
+  EXPECT_TRUE(mountStability(params(0.0), 1e-4, two, 2).stable());
+  EXPECT_FALSE(mountStability(params(0.0), 1e-4, three, 3).stable());
+}
+
+// A second method for the bound: the mount (its own springs soft) with a bilateral spring k from a
+// fixed anchor to a point of the body at lever r along M's y (a pull along M's z turns it about
+// M's x, the smallest moment), stepped directly at h. The coupled translation–rotation mode's
+// eigenvalue is k (1/m + r²/I_x): symplectic Euler stays bounded below h ω = 2 and grows
+// geometrically above. The check's verdict agrees with the simulated boundedness on both sides,
+// just below and just above the bound (where the old translation-or-rotation figure read 1.53,
+// "stable", for a divergent case).
+TEST(CompliantMount, StabilityVerdictAgreesWithTheSteppedBodyOnBothSidesOfTheBound) {
+  const CompliantMountParams p = params(0.0);
+  const Mat3 R = handRotation();
+  const double h = 1e-4, r = 0.1;
+  const double w = 1.0 / p.mass_kg + r * r / p.inertia_kgm2.x();
+  const Vec3 c = p.frame_in_A.position_m;
+  const Vec3 point0 = c + r * R.col(1);
+  for (const double target : {1.9, 1.98, 2.02, 2.1}) {
+    const MountLoad load{(target * target / (h * h) - 120.0 / 0.006) / w, 0.0, r};
+    const bool verdict = mountStability(p, h, &load, 1).stable();
+    CompliantMount mount(p);
+    const Vec3 anchor = point0 + 1e-9 * R.col(2);  // the spring stretched by 1 nm along M's z
+    double peak = 0.0;
+    for (int k = 0; k < 2000 && std::isfinite(peak); ++k) {  // 0.2 s
+      const Vec3 point = mount.bodyInA() * point0;
+      const Vec3 F = -load.stiffness_N_per_m * (point - anchor);
+      mount.step(h, Wrench{F, point.cross(F)});
+      peak = std::max(peak, (point - point0).norm());
+    }
+    const bool bounded = std::isfinite(peak) && peak < 1e-6;  // 1000 x the initial stretch
+    EXPECT_EQ(verdict, bounded) << "h omega " << target << ": peak " << peak << " m";
+    EXPECT_EQ(verdict, target < 2.0) << target;
+  }
 }
 
 TEST(CompliantMount, StepIsAllocationFree) {
@@ -248,6 +292,125 @@ TEST(CompliantMount, InThePlantTheSensorReadsTheSeriesSpringsForce) {
   ASSERT_TRUE(s.valid);
   EXPECT_NEAR(s.wrench_in_S.force_N.norm(), f, 1e-5 * f);  // S = A in the default params
   EXPECT_NEAR(plant.mechanics().geometricContact()->state().max_depth_m, 0.001 - f * C(2, 2), 1e-4 * f * C(2, 2));
+}
+
+// The plant's check built by hand: a box on the mount (its lever the frame's distance from the
+// mount's centre plus its half-diagonal plus its stroke) touching both faces of a passive groove
+// (two boxes: two loads), a linear law with a damper, regularised friction (its slope μ F / v_ε
+// at the force share, F the sensor's range over the active shapes), and the latch at its point.
+TEST(CompliantMount, PlantCheckSumsEveryLoadPathAtItsBoundingLever) {
+  model::PlantParams pp;
+  pp.contact_model = model::ContactModel::kGeometric;
+  pp.substep_s = 2e-5;
+  pp.sensor.range_force_N = 300.0;
+  ShapeSpec jaw;
+  jaw.name = "jaw";
+  jaw.type = ShapeType::kBox;
+  jaw.box_size_m = Vec3(0.02, 0.04, 0.08);
+  jaw.pose.position_m = Vec3(0.03, 0.0, 0.04);
+  jaw.motion.stroke_m = 0.01;
+  ShapeSpec ball;
+  ball.name = "ball";
+  ball.type = ShapeType::kSphere;
+  ball.radius_m = 0.01;
+  ball.pose.position_m = Vec3(-0.02, 0.0, 0.0);
+  ShapeSpec face1, face2;
+  face1.name = "left";
+  face2.name = "right";
+  face1.type = face2.type = ShapeType::kBox;
+  face1.box_size_m = face2.box_size_m = Vec3(0.1, 0.1, 0.01);
+  pp.geometric.active = {"active", {jaw, ball}, {}, {}};
+  pp.geometric.passive = {"passive", {face1, face2}, {}, {}};
+  pp.geometric.law.law = NormalLaw::kLinear;
+  pp.geometric.law.stiffness = 2e5;
+  pp.geometric.law.damping_Ns_per_m = 30.0;
+  pp.geometric.law.friction_mu = 0.2;
+  pp.geometric.law.friction_v_eps_mps = 1e-3;
+  pp.geometric.mount = params(0.0);
+  pp.geometric.mount.substeps = 2;
+  pp.latch.enabled = true;
+  pp.latch.point_in_A = Vec3(0.0, 0.05, 0.0);
+  pp.latch.stiffness_N_per_m = 1e5;
+  pp.latch.damping_Ns_per_m = 50.0;
+  const Vec3 c = pp.geometric.mount.frame_in_A.position_m;
+  const double r_jaw = (jaw.pose.position_m - c).norm() + 0.5 * std::sqrt(0.02 * 0.02 + 0.04 * 0.04 + 0.08 * 0.08) + 0.01;
+  const double r_ball = (ball.pose.position_m - c).norm() + 0.01;
+  const double r_latch = (pp.latch.point_in_A - c).norm();
+  const auto w = [](double r) { return 1.0 / 0.5 + r * r / 0.004; };
+  const double f_each = 300.0 / 2.0, c_contact = 30.0 + 0.2 * f_each / 1e-3;
+  const double h = 1e-5;
+  const double kw = 2.0 * 2e5 * (w(r_jaw) + w(r_ball)) + 1e5 * w(r_latch);
+  const double cw = 2.0 * c_contact * (w(r_jaw) + w(r_ball)) + 50.0 * w(r_latch);
+  const contact::MountStability m = model::mountStabilityAtRange(pp);
+  EXPECT_NEAR(m.h_omega, std::sqrt(h * h * (120.0 / 0.006 + kw) + 2.0 * h * cw), 1e-12);
+  EXPECT_NEAR(m.h_omega_contact, std::sqrt(h * h * kw + 2.0 * h * cw), 1e-12);
+  // The friction's slope dominates here (2 h μ F / v_ε w): the light body needs a heavier mount.
+  EXPECT_FALSE(m.stable());
+  pp.geometric.mount.mass_kg = 50.0;
+  pp.geometric.mount.inertia_kgm2 = Vec3(4.0, 5.0, 6.0);
+  EXPECT_TRUE(model::mountStabilityAtRange(pp).stable());
+}
+
+// The check assumes the contact force within the sensor's range: beyond it the plant counts the
+// overload (the true contact force, not the mount's filtered reading) and the in-process rig
+// faults naming it, the drives holding. The ball of the series-spring case pressed 1 mm deep
+// settles at f (about 2 N) while the sensor's range is set to 1 N.
+TEST(CompliantMount, ContactForceBeyondTheCheckedRangeFaultsTheRig) {
+  const model::StewartKinematics kin(testsupport::handGeometry());
+  sim::PlantRigParams rp;
+  model::PlantParams& pp = rp.plant;
+  pp.sensor.noise_force_N = pp.sensor.noise_torque_Nm = 0.0;
+  pp.sensor.range_force_N = 1.0;
+  pp.sensor.range_torque_Nm = 1e3;
+  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
+  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
+  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
+  pp.contact_model = model::ContactModel::kGeometric;
+  ShapeSpec face;
+  face.name = "face";
+  face.type = ShapeType::kHalfspace;
+  ShapeSpec ball;
+  ball.name = "ball";
+  ball.type = ShapeType::kSphere;
+  ball.radius_m = 0.05;
+  ball.pose.position_m = Vec3(0.0, 0.0, 0.05);
+  pp.geometric.active = {"active", {face}, {}, {}};
+  pp.geometric.passive = {"passive", {ball}, {}, {}};
+  pp.geometric.law.law = NormalLaw::kLinear;
+  pp.geometric.law.stiffness = 1e5;
+  pp.geometric.mount = params(1.0);
+  pp.geometric.mount.frame_in_A.position_m = Vec3::Zero();
+  pp.geometric.mount.mass_kg = 5.0;
+  pp.geometric.mount.inertia_kgm2 = Vec3(0.05, 0.05, 0.05);
+  Pose start;
+  model::Plant probe(pp, kin);
+  start.position_m = Vec3(0.0, 0.0, -0.001);
+  const Pose top = probe.topForPassiveInActive(start);
+  sim::PlantRig rig(rp, kin, top);
+  // At reset the body is at rest undeflected: the contact's 1e5 N/m x 1 mm = 100 N already.
+  const model::PlatformMechanics::MountOverload& o = rig.plant().mechanics().mountOverload();
+  EXPECT_GE(o.count, 1);
+  EXPECT_NEAR(o.first_force_N, 100.0, 1e-6);
+  EXPECT_EQ(o.limit_N, 1.0);
+  rig.activate(0.0);
+  EXPECT_FALSE(rig.read(0.0).fault.active());
+  rig.endCycle();
+  const rig::RigInput& in = rig.read(1e-3);
+  ASSERT_TRUE(in.fault.active());
+  EXPECT_EQ(in.fault.kind, rig::RigFaultKind::kSensorSaturated);
+  EXPECT_NE(std::string(in.fault.text).find("contact.mount"), std::string::npos) << in.fault.text;
+  EXPECT_NEAR(in.fault.value, 100.0, 1e-6);
+  EXPECT_EQ(in.drives, rig::DrivePhase::kFaulted);
+  // Within the range (the default 2000 N) the same press never faults.
+  rp.plant.sensor.range_force_N = 2000.0;
+  sim::PlantRig fine(rp, kin, top);
+  fine.activate(0.0);
+  for (int k = 0; k < 200; ++k) {
+    fine.write(k * 1e-3, nullptr);
+    fine.endCycle();
+  }
+  EXPECT_FALSE(fine.read(0.2).fault.active());
+  EXPECT_EQ(fine.plant().mechanics().mountOverload().count, 0);
 }
 
 }  // namespace

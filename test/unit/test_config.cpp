@@ -83,6 +83,37 @@ TEST(RigConfig, UnknownKeyIsNamedWithItsLine) {
   EXPECT_NE(err.find("unknown key"), std::string::npos) << err;
 }
 
+// A rig file's compliant mount gets the stability check at the sensor's range with file:line:col
+// at contact.mount.mass_kg (not a plant error later): a 1e-4 kg body on the 1e5 N/m linear
+// contact at 0.1 ms, h sqrt(k / m) = 3.16 (and with the lever, the mount's own stiffness: 3.18);
+// 20 substeps (0.16) are taken.
+TEST(RigConfig, AnUnstableCompliantMountInARigFileIsRefusedAtItsMass) {
+  std::string text = readFile(kRef);
+  const std::size_t from = text.find("\ncontact:"), to = text.find("\nsensor:");
+  ASSERT_NE(from, std::string::npos);
+  ASSERT_NE(to, std::string::npos);
+  const std::string mount =
+      "  mount: {stiffness_N_per_m: [1000, 1000, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"
+      "          mass_kg: 1.0e-4, inertia_kgm2: [0.05, 0.05, 0.05]SUBSTEPS}\n";
+  const std::string geometric =
+      "\ncontact:\n"
+      "  model: geometric\n"
+      "  law: {type: linear, stiffness_N_per_m: 1.0e5}\n"
+      "  active: {name: face, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3}, shapes: [{name: plane, type: halfspace}]}\n"
+      "  passive: {name: ball, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3},\n"
+      "            shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]}\n" +
+      mount;
+  text = text.substr(0, from) + geometric + text.substr(to);
+  text = replaceOnce(text, "approach_ramp_s: 0.05", "approach_ramp_s: 0.0");
+  const std::string bad = replaceOnce(text, "SUBSTEPS", "");
+  const std::string path = writeVariant("mount_unstable.yaml", bad);
+  const std::string err = errorOf(path);
+  EXPECT_NE(err.find(path + ":" + std::to_string(lineOf(bad, "mass_kg: 1.0e-4")) + ":"), std::string::npos) << err;
+  EXPECT_NE(err.find("contact.mount.mass_kg"), std::string::npos) << err;
+  EXPECT_NE(err.find("h omega 3.17"), std::string::npos) << err;
+  EXPECT_NO_THROW((void)loadRigConfig(writeVariant("mount_substeps.yaml", replaceOnce(text, "SUBSTEPS", ", substeps: 20"))));
+}
+
 // The dockhil F/T profile's int16 counts must carry the sensor's range: the reference's former
 // 2000 counts per N m clip at 32767 / 2000 = 16.4 N m, below sensor.range_torque_Nm 200 N m; and
 // 50 counts per N carry 655 N, below a 2000 N range. Refused at the count key, naming the range's
@@ -754,6 +785,14 @@ TEST(RigConfig, RigCaseFingerprintCoversGeometryLatchMountingsAndUrdf) {
       {"law stiffness", [](RigConfig& c) { c.plant.geometric.law.stiffness = 1e6; }},
       {"friction", [](RigConfig& c) { c.plant.geometric.law.friction_mu = 0.2; }},
       {"merge angle", [](RigConfig& c) { c.plant.geometric.merge_angle_rad = 0.3; }},
+      {"mount", [](RigConfig& c) {
+         auto& m = c.plant.geometric.mount;
+         m.enabled = true;
+         m.stiffness_N_per_m = model::Vec3(1e4, 1e4, 1e4);
+         m.stiffness_Nm_per_rad = model::Vec3(100, 100, 100);
+         m.mass_kg = 1.0;
+         m.inertia_kgm2 = model::Vec3(0.01, 0.01, 0.01);
+       }},
       {"latch", [](RigConfig& c) {
          c.plant.latch.enabled = true;
          c.plant.latch.radius_m = 0.01;
@@ -774,6 +813,33 @@ TEST(RigConfig, RigCaseFingerprintCoversGeometryLatchMountingsAndUrdf) {
     RigConfig c = base;
     mut(c);
     EXPECT_NE(rigCaseFingerprint(c), ref) << what;
+  }
+  // The compliant mount's parameters count only while it is on; once on, each does.
+  {
+    RigConfig off = base;
+    off.plant.geometric.mount.mass_kg = 3.0;
+    EXPECT_EQ(rigCaseFingerprint(off), ref);
+    RigConfig on = base;
+    muts[static_cast<std::size_t>(std::find_if(muts.begin(), muts.end(), [](const Mut& m) { return std::string(m.first) == "mount"; }) -
+                                  muts.begin())]
+        .second(on);
+    const std::uint32_t mounted = rigCaseFingerprint(on);
+    const std::vector<Mut> mount_muts = {
+        {"frame", [](RigConfig& c) { c.plant.geometric.mount.frame_in_A.position_m.z() = 0.01; }},
+        {"frame rotation", [](RigConfig& c) { c.plant.geometric.mount.frame_in_A.orientation = model::Quat(Eigen::AngleAxisd(0.1, model::Vec3::UnitX())); }},
+        {"stiffness", [](RigConfig& c) { c.plant.geometric.mount.stiffness_N_per_m.y() = 2e4; }},
+        {"rotational stiffness", [](RigConfig& c) { c.plant.geometric.mount.stiffness_Nm_per_rad.z() = 50; }},
+        {"damping", [](RigConfig& c) { c.plant.geometric.mount.damping_Ns_per_m.x() = 5; }},
+        {"rotational damping", [](RigConfig& c) { c.plant.geometric.mount.damping_Nms_per_rad.x() = 0.5; }},
+        {"mass", [](RigConfig& c) { c.plant.geometric.mount.mass_kg = 2.0; }},
+        {"inertia", [](RigConfig& c) { c.plant.geometric.mount.inertia_kgm2.z() = 0.015; }},
+        {"substeps", [](RigConfig& c) { c.plant.geometric.mount.substeps = 2; }},
+    };
+    for (const auto& [what, mut] : mount_muts) {
+      RigConfig c = on;
+      mut(c);
+      EXPECT_NE(rigCaseFingerprint(c), mounted) << "mount " << what;
+    }
   }
   // The latch's parameters count only while it is on (an off latch is no hardware); once on, each does.
   {

@@ -550,14 +550,17 @@ TEST(Scenario, BadCompliantMountsAreRefusedWithFileLineAndKey) {
       "  mount: {stiffness_N_per_m: [1000, 1000, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"
       "          mass_kg: 5.0, inertia_kgm2: [0.05, 0.05, 0.05]}\n";
   // A body so light that the explicit contact coupling at the sensor's force range (1e5 N/m here,
-  // undamped) is unstable: h sqrt(k / m) = 1e-4 sqrt(1e5 / 1e-4) = 3.2 >= 2.
+  // undamped) is unstable: h sqrt(k / m) = 1e-4 sqrt(1e5 / 1e-4) = 3.16 (the lever's r² / I adds
+  // little on 1 / m = 1e4), the mount's own 1e-4 sqrt(1000 / 1e-4) = 0.32, together 3.18 >= 2.
   std::string text = seed002Scenario(
       "  mount: {stiffness_N_per_m: [1000, 1000, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"
       "          mass_kg: 1.0e-4, inertia_kgm2: [0.05, 0.05, 0.05]}\n");
   std::string msg = expectConfigError(write("badmount1.yaml", text));
   EXPECT_TRUE(std::regex_search(msg, std::regex("badmount1\\.yaml:[0-9]+:[0-9]+: contact\\.mount\\.mass_kg"))) << msg;
   EXPECT_NE(msg.find("unstable at its step h = 0.0001 s"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("of the contact on the mounted body 3.162"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("h omega 3.17"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("the mount's own 0.3162"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("on the mounted body 3.16"), std::string::npos) << msg;
   // ... and stable with 10 steps of the mount per sub-step (0.32).
   text = seed002Scenario(
       "  mount: {stiffness_N_per_m: [1000, 1000, 1000], stiffness_Nm_per_rad: [100, 100, 100],\n"

@@ -19,13 +19,14 @@
 /// (explicit, from the contact at the body's pose before the step), the spring explicit and the
 /// damper implicit: v' = (m v + h (F − K u)) / (m + h C), u' = u + h v'. Undamped, its energy is
 /// bounded (no drift) with a relative error of order h ω, its frequency exact to (h ω)²/24.
-/// Stability: h sqrt(k/m) < 2 for the mount's own stiffness and, for the explicit contact
-/// coupling, (h ω)² + 2 h c/m < 4 with the contact's tangent stiffness and damping on the mounted
-/// mass and moments (the configuration checks both at the plant's sub-step: mountStability()).
+/// Stability: the mount's own stiffness and the explicit contact coupling together (the contact's
+/// tangent stiffness, damping and friction slope, the latch's, at their levers) in one bound
+/// (mountStability(); the configuration and the plant check it at the mount's step).
 ///
 /// Shared by the in-process plant and the virtual rig (model::PlatformMechanics). SI units.
 /// step() is real-time safe (no allocation, never throws).
 
+#include <cstddef>
 #include <string>
 
 #include "dockhil/model/types.h"
@@ -96,18 +97,28 @@ class CompliantMount {
   MountState state_;
 };
 
-/// The stability of the mount at the plant's sub-step h. Symplectic Euler on m x'' = −k x − c x'
-/// (the contact's stiffness and damping explicit) is stable for (h ω)² + 2 h c / m < 4, ω² = k/m.
-/// h_omega_mount: h ω of the mount's own stiffest axis; contact: sqrt((h² k + 2 h c) / m) for the
-/// contact's stiffness k_contact (N/m) and damping c_contact (N s/m) on the mass, and with k r²,
-/// c r² on the smallest moment (r the contact's lever about the mount's centre), the larger of
-/// the two. Stable when both are below 2.
-struct MountStability {
-  double h_omega_mount = 0.0;
-  double h_omega_contact = 0.0;
-  [[nodiscard]] bool stable() const { return h_omega_mount < 2.0 && h_omega_contact < 2.0; }
+/// One explicit load path on the mounted body for the stability check: a stiffness k (N/m) and a
+/// damping c (N s/m, the contact's damper or the slope μ F_n / v_ε of its regularised friction)
+/// acting at a point at most lever_m from the mount's centre.
+struct MountLoad {
+  double stiffness_N_per_m = 0.0;
+  double damping_Ns_per_m = 0.0;
+  double lever_m = 0.0;
 };
-[[nodiscard]] MountStability mountStability(const CompliantMountParams& p, double h_s, double contact_stiffness_N_per_m,
-                                            double contact_damping_Ns_per_m, double lever_m);
+
+/// The stability of the mount at its step h. Symplectic Euler on M x'' = −K x − C x' (the loads
+/// explicit) is stable for h² λ_K + 2 h λ_C < 4, λ the largest eigenvalue of M⁻¹K and M⁻¹C. A
+/// load at lever r moves its point through the translation and the rotation together: its
+/// M⁻¹-weighted stiffness is at most k (1/m + r²/I_min) (J M⁻¹ Jᵀ of a point load), and the
+/// eigenvalues of a sum are at most the sum of theirs (Weyl), so the check bounds
+///   (h ω)² = h² (ω_mount² + Σ k_i w_i) + 2 h Σ c_i w_i,   w_i = 1/m + r_i²/I_min,
+/// ω_mount the mount's own stiffest axis (its damper is implicit: not counted). Stable when < 2.
+struct MountStability {
+  double h_omega_mount = 0.0;    ///< h ω of the mount's own stiffest axis
+  double h_omega_contact = 0.0;  ///< sqrt(h² Σ k_i w_i + 2 h Σ c_i w_i): the loads alone
+  double h_omega = 0.0;          ///< the combined figure the verdict is on
+  [[nodiscard]] bool stable() const { return h_omega < 2.0; }
+};
+[[nodiscard]] MountStability mountStability(const CompliantMountParams& p, double h_s, const MountLoad* loads, std::size_t n_loads);
 
 }  // namespace dockhil::contact

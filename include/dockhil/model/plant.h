@@ -101,6 +101,8 @@ class PlantError : public std::invalid_argument {
 /// active shape from the mount's centre. Zeros without a mount. PlatformMechanics refuses an
 /// unstable one.
 [[nodiscard]] contact::MountStability mountStabilityAtRange(const PlantParams& params);
+/// The refusal's text for an unstable mount (the figures and what to change).
+[[nodiscard]] std::string mountStabilityMessage(const PlantParams& params, const contact::MountStability& m);
 
 /// One leg actuator: x'' = wn^2 (u - x) - 2 zeta wn x', u the quantised target taking effect
 /// delay_s after it was commanded (zero-order hold), RK4 sub-steps, hard stops at min/max. With
@@ -259,6 +261,19 @@ class PlatformMechanics {
   [[nodiscard]] Pose topForPassiveInActive(const Pose& P_in_A) const;
   /// Forward-kinematics failures seen (non-convergence); the last good pose is kept.
   [[nodiscard]] long fkFailures() const { return fk_failures_; }
+  /// With a compliant mount: the true contact force on the mounted body beyond the force the
+  /// mount's stability check assumes (the sensor's range, mountStabilityAtRange()), the
+  /// simulation out of its validity (the explicit coupling may be diverging; the sensor, reading
+  /// the mount's filtered wrench, need not saturate). Counts the mount steps beyond it since
+  /// reset(); the first one's time and force. The in-process rig ends the session on it
+  /// (sim::PlantRig: a rig fault naming it).
+  struct MountOverload {
+    long count = 0;
+    double first_time_s = -1.0;
+    double first_force_N = 0.0;
+    double limit_N = 0.0;
+  };
+  [[nodiscard]] const MountOverload& mountOverload() const { return mount_overload_; }
   [[nodiscard]] const StewartKinematics& kinematics() const { return kin_; }
 
  private:
@@ -277,6 +292,7 @@ class PlatformMechanics {
   Twist P_twist_in_A_;
   Wrench wrench_on_A_;
   long fk_failures_ = 0;
+  MountOverload mount_overload_;
 };
 
 /// The whole rig in process: leg actuators driving the platform mechanics.

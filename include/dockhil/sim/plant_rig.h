@@ -11,7 +11,10 @@
 /// applies staleness and saturation; each drive supervises its following error as a CiA 402
 /// drive does (model::FollowingErrorCheck with actuator.following_error, the code the emulated
 /// CANopen drives run): beyond the window for longer than the time out, the rig faults as a drive
-/// raising EMCY 0x8611 (RigFaultKind::kDrive, value 0x8611) and holds. The plant's true state (plant()) is for tests and plots:
+/// raising EMCY 0x8611 (RigFaultKind::kDrive, value 0x8611) and holds. With a compliant mount
+/// (contact.mount), a true contact force beyond the sensor's range (the mount's stability check's
+/// assumption, PlatformMechanics::mountOverload()) faults the rig (RigFaultKind::kSensorSaturated,
+/// the text naming it) and holds: the simulation is out of its validity. The plant's true state (plant()) is for tests and plots:
 /// the executive never reads it.
 ///
 /// Real-time safe after construction: read(), write(), endCycle() and the commands allocate
@@ -72,6 +75,7 @@ class PlantRig final : public rig::RigInterface {
   model::LegVector legs_at_sync_ = model::LegVector::Zero();  ///< the drives' position actual, sampled at the last SYNC
   rig::RigInput in_;
   std::array<model::FollowingErrorCheck, model::kNumLegs> fe_{};  ///< per drive, checked at each SYNC
+  long overloads_seen_ = 0;  ///< the plant's mount overloads already turned into a fault
 };
 
 }  // namespace dockhil::sim
