@@ -182,7 +182,7 @@ contact::GeometricContactParams readGeometricContact(Reader& c, const std::strin
         m.has("damping_Nms_per_rad") ? m.vec3("damping_Nms_per_rad", Range::nonNegative()) : model::Vec3::Zero();
     mp.mass_kg = m.number("mass_kg", Range::positive());
     mp.inertia_kgm2 = m.vec3("inertia_kgm2", Range::positive());
-    mp.substeps = m.has("substeps") ? static_cast<int>(m.integer("substeps", Range::closed(1, 100))) : 1;
+    mp.substeps = m.has("substeps") ? static_cast<int>(m.integer("substeps", Range::closed(1, 1000))) : 1;
     try {
       const contact::CompliantMount check(mp);
     } catch (const contact::ContactError& e) {

@@ -10,6 +10,7 @@
 // without allocating.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "dockhil/contact/compliant_mount.h"
@@ -411,6 +412,90 @@ TEST(CompliantMount, ContactForceBeyondTheCheckedRangeFaultsTheRig) {
   }
   EXPECT_FALSE(fine.read(0.2).fault.active());
   EXPECT_EQ(fine.plant().mechanics().mountOverload().count, 0);
+}
+
+// The relative twist (P's twist minus the body's point velocity, in A'), the interpolation with P
+// moving and the time of each mount step, against the chain integrated by hand: P driven at a
+// constant 0.05 m/s towards the mounted face (legs' lengths and rates from the inverse
+// kinematics, no actuators), the ball's bottom at P's z, the face on the 1 kg body at u along z
+// (mount frame = A, the force through its centre: no rotation), a linear damped contact
+// F = k_c δ + c_c δ̇, δ = u − z_P, δ̇ = u̇ − ż_P (>= 0) and m ü = −F − k_m u − c_m u̇, RK4 at 1 µs.
+// The contact's damper is 30 % of the force here: a sign error in the relative twist (or a
+// missing body velocity) moves the peak by tens of percent.
+TEST(CompliantMount, DampedContactAgainstAMovingPassiveFollowsTheChainByHand) {
+  const model::StewartKinematics kin(testsupport::handGeometry());
+  model::PlantParams pp;
+  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
+  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
+  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
+  pp.contact_model = model::ContactModel::kGeometric;
+  ShapeSpec face;
+  face.name = "face";
+  face.type = ShapeType::kHalfspace;
+  ShapeSpec ball;
+  ball.name = "ball";
+  ball.type = ShapeType::kSphere;
+  ball.radius_m = 0.05;
+  ball.pose.position_m = Vec3(0.0, 0.0, 0.05);
+  pp.geometric.active = {"active", {face}, {}, {}};
+  pp.geometric.passive = {"passive", {ball}, {}, {}};
+  pp.geometric.law.law = NormalLaw::kLinear;
+  pp.geometric.law.stiffness = 1e5;
+  pp.geometric.law.damping_Ns_per_m = 300.0;
+  const double m = 1.0, km = 1e4, cm = 20.0, kc = 1e5, cc = 300.0, v = -0.05, z0 = 0.001;
+  CompliantMountParams& mp = pp.geometric.mount;
+  mp.enabled = true;
+  mp.stiffness_N_per_m = Vec3(km, km, km);
+  mp.stiffness_Nm_per_rad = Vec3(100.0, 100.0, 100.0);
+  mp.damping_Ns_per_m = Vec3(cm, cm, cm);
+  mp.damping_Nms_per_rad = Vec3(1.0, 1.0, 1.0);
+  mp.mass_kg = m;
+  mp.inertia_kgm2 = Vec3(0.01, 0.01, 0.01);
+  mp.substeps = 4;
+  model::PlatformMechanics mech(pp, kin);
+  const auto P_at = [&](double t) {
+    Pose P;
+    P.position_m = Vec3(0.0, 0.0, z0 + v * t);
+    return P;
+  };
+  const Vec3 v_base = pp.A_in_base.orientation * Vec3(0.0, 0.0, v);
+  mech.reset(0.0, mech.topForPassiveInActive(P_at(0.0)));
+  // The chain by hand: (u, u'), P's z known.
+  std::array<double, 2> x{0.0, 0.0};
+  const auto f = [&](double t, const std::array<double, 2>& y) {
+    const double zP = z0 + v * t;
+    const double delta = y[0] - zP, rate = y[1] - v;
+    const double F = delta > 0.0 ? std::max(0.0, kc * delta + cc * rate) : 0.0;
+    return std::array<double, 2>{y[1], (-F - km * y[0] - cm * y[1]) / m};
+  };
+  double t_hand = 0.0, peak_plant = 0.0, peak_hand = 0.0, worst = 0.0;
+  const double dt = 1e-6;
+  for (int k = 1; k <= 800; ++k) {  // 80 ms: the touch at 20 ms, 3 mm of P's travel into the face
+    const double t = k * 1e-4;
+    const Pose top = mech.topForPassiveInActive(P_at(t));
+    mech.update(t, kin.inverse(top), kin.inverseRates(top, Twist{v_base, Vec3::Zero()}));
+    while (t_hand < t - 0.5 * dt) {
+      const auto k1 = f(t_hand, x);
+      const auto k2 = f(t_hand + dt / 2, {x[0] + dt / 2 * k1[0], x[1] + dt / 2 * k1[1]});
+      const auto k3 = f(t_hand + dt / 2, {x[0] + dt / 2 * k2[0], x[1] + dt / 2 * k2[1]});
+      const auto k4 = f(t_hand + dt, {x[0] + dt * k3[0], x[1] + dt * k3[1]});
+      for (int i = 0; i < 2; ++i) x[static_cast<std::size_t>(i)] += dt / 6 * (k1[static_cast<std::size_t>(i)] + 2 * k2[static_cast<std::size_t>(i)] + 2 * k3[static_cast<std::size_t>(i)] + k4[static_cast<std::size_t>(i)]);
+      t_hand += dt;
+    }
+    const double zP = z0 + v * t;
+    const double F_hand = x[0] - zP > 0.0 ? std::max(0.0, kc * (x[0] - zP) + cc * (x[1] - v)) : 0.0;
+    const double F_plant = -mech.trueWrenchOnActive().force_N.z();
+    peak_plant = std::max(peak_plant, F_plant);
+    peak_hand = std::max(peak_hand, F_hand);
+    worst = std::max(worst, std::abs(F_plant - F_hand));
+    EXPECT_NEAR(mech.mount().state().displacement_m.z(), x[0], 2e-6 + 0.02 * std::abs(x[0])) << t;
+  }
+  EXPECT_GT(peak_hand, 20.0);
+  EXPECT_NEAR(peak_plant, peak_hand, 0.02 * peak_hand);
+  EXPECT_LT(worst, 0.03 * peak_hand);
+  // Nothing across: the load through the centre turns and shifts nothing.
+  EXPECT_LT(mech.mount().state().rotation_rad.norm(), 1e-9);
+  EXPECT_LT(mech.mount().state().displacement_m.head<2>().norm(), 1e-9);
 }
 
 }  // namespace
