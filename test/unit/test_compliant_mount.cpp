@@ -498,5 +498,55 @@ TEST(CompliantMount, DampedContactAgainstAMovingPassiveFollowsTheChainByHand) {
   EXPECT_LT(mech.mount().state().displacement_m.head<2>().norm(), 1e-9);
 }
 
+// The body's rotation through the plant: a ball pressed δ0 = 1 mm into the mounted face at a
+// lever a = 30 mm off the mount's centre (mount frame = A) settles where the face point's
+// displacement u_z − a θ_y, the contact force k_c δ on the body and its torque a k_c δ about y
+// balance the mount: δ = δ0 / (1 + k_c / k_t + a² k_c / k_r), u_z = −k_c δ / k_t, θ_y = a k_c δ / k_r
+// (statics by hand; the ball's contact point moves by R θ on the tilted face: 0.4 % of the lever).
+TEST(CompliantMount, AnOffAxisBallTurnsTheBodyByTheStaticBalance) {
+  const model::StewartKinematics kin(testsupport::handGeometry());
+  model::PlantParams pp;
+  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
+  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
+  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
+  pp.contact_model = model::ContactModel::kGeometric;
+  ShapeSpec face;
+  face.name = "face";
+  face.type = ShapeType::kHalfspace;
+  ShapeSpec ball;
+  ball.name = "ball";
+  ball.type = ShapeType::kSphere;
+  ball.radius_m = 0.05;
+  const double a = 0.03, d0 = 0.001, kc = 1e5, kt = 2e4, kr = 200.0;
+  ball.pose.position_m = Vec3(a, 0.0, 0.05);
+  pp.geometric.active = {"active", {face}, {}, {}};
+  pp.geometric.passive = {"passive", {ball}, {}, {}};
+  pp.geometric.law.law = NormalLaw::kLinear;
+  pp.geometric.law.stiffness = kc;
+  CompliantMountParams& mp = pp.geometric.mount;
+  mp.enabled = true;
+  mp.stiffness_N_per_m = Vec3(kt, kt, kt);
+  mp.stiffness_Nm_per_rad = Vec3(kr, kr, kr);
+  mp.damping_Ns_per_m = Vec3::Constant(2.0 * std::sqrt(kt * 5.0));
+  mp.damping_Nms_per_rad = Vec3::Constant(2.0 * std::sqrt(kr * 0.05));
+  mp.mass_kg = 5.0;
+  mp.inertia_kgm2 = Vec3(0.05, 0.05, 0.05);
+  model::PlatformMechanics mech(pp, kin);
+  Pose P;
+  P.position_m = Vec3(0.0, 0.0, -d0);
+  const Pose top = mech.topForPassiveInActive(P);
+  mech.reset(0.0, top);
+  const model::LegVector L = kin.inverse(top);
+  for (int k = 1; k <= 20000; ++k) mech.update(k * 1e-4, L, model::LegVector::Zero());  // 2 s
+  const double delta = d0 / (1.0 + kc / kt + a * a * kc / kr);
+  const MountState& st = mech.mount().state();
+  EXPECT_NEAR(st.displacement_m.z(), -kc * delta / kt, 5e-3 * kc * delta / kt);
+  EXPECT_NEAR(st.rotation_rad.y(), a * kc * delta / kr, 1e-2 * a * kc * delta / kr);
+  EXPECT_LT(std::abs(st.rotation_rad.x()) + std::abs(st.rotation_rad.z()), 1e-6 * st.rotation_rad.y());
+  EXPECT_NEAR(-mech.trueWrenchOnActive().force_N.z(), kc * delta, 5e-3 * kc * delta);
+  // The sensor reads the mount's wrench, at rest the contact's: its torque about A's origin a F.
+  EXPECT_NEAR(mech.sensedWrench().torque_Nm.y(), a * kc * delta, 1e-2 * a * kc * delta);
+}
+
 }  // namespace
 }  // namespace dockhil::contact
