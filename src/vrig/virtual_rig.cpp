@@ -361,6 +361,10 @@ void VirtualRig::advanceTo(double t_s) {
     mech_.update(t_next, lengths, rates);
     t_ = t_next;
   }
+  // The compliant mount's validity: a true contact force beyond the sensor's range (its stability
+  // check's assumption) and the F/T device reports saturation from then on, as the in-process rig
+  // faults (the executive faults on it over CAN as on any saturated sensor).
+  if (mech_.mountOverload().count > 0) sensor_saturate_ = true;
   fireDueFaults();
   sendSensor();
 }

@@ -711,6 +711,52 @@ TEST(VirtualRigScenario, ALatchedCaptureReleasedBeforeTheStopEndsInDoneOverCanAs
   EXPECT_EQ(l.force_on_active_N, model::Vec3::Zero());
 }
 
+// A compliant mount's contact force beyond the sensor's range (the mount's stability check's
+// assumption, here an 8 N range against the first touch of the 10 kg mounted face at 10 mm/s,
+// v sqrt(k_c m) = 10 N, before the soft mount (1e4 N/m along z) passes it to the sensor): the
+// in-process rig faults naming contact.mount, the virtual rig's F/T device reports saturation
+// over CAN (the seed-002 geometry).
+TEST(VirtualRigScenario, AMountedContactBeyondTheCheckedRangeFaultsInProcessAndOverCan) {
+  const std::string file = std::string(::testing::TempDir()) + "/dockhil_vrig_mount_" + std::to_string(::getpid()) + ".yaml";
+  std::FILE* f = std::fopen(file.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fprintf(f, "%s",
+               ("name: seed-002 geometry, mounted\nsource: test\nrig: " + std::string(DOCKHIL_SOURCE_DIR) +
+                "/config/validation.yaml\n"
+                "spacecraft:\n"
+                "  active: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]],\n"
+                "           port_in_body: {position_m: [0, 0, 0.6]}, thrust_N: [0, 0, 0]}\n"
+                "  passive: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]],\n"
+                "            port_in_body: {position_m: [0, 0, -0.6]}}\n"
+                "initial: {P_in_A: {position_m: [0.0, 0.0, 0.005]}, twist_in_A: {linear_mps: [0.0, 0.0, -0.010], angular_radps: [0, 0, 0]}}\n"
+                "duration_s: 1.0\n"
+                "contact:\n"
+                "  model: geometric\n"
+                "  law: {type: linear, stiffness_N_per_m: 1.0e5}\n"
+                "  active: {name: face, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3}, shapes: [{name: plane, type: halfspace}]}\n"
+                "  passive: {name: ball, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3},\n"
+                "            shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]}\n"
+                "  mount: {stiffness_N_per_m: [1.0e6, 1.0e6, 1.0e4], stiffness_Nm_per_rad: [1.0e5, 1.0e5, 1.0e5],\n"
+                "          mass_kg: 10.0, inertia_kgm2: [0.1, 0.1, 0.1]}\n")
+                   .c_str());
+  std::fclose(f);
+  validation::ScenarioSpec spec = validation::loadScenario(file, {"sensor.range_force_N=8"});
+  const model::StewartGeometry g = validation::resolveScenario(spec);
+  const model::StewartKinematics kin(g);
+  const validation::ScenarioResult in_process = validation::runScenario(spec, kin, false);
+  ScenarioOverCan bench(spec, kin);
+  const validation::ScenarioResult over_can = bench.run();
+  std::remove(file.c_str());
+  EXPECT_TRUE(in_process.rig_fault);
+  EXPECT_NE(in_process.failure.find("contact.mount"), std::string::npos) << in_process.failure;
+  EXPECT_NE(in_process.failure.find("sensor.range_force_N 8 N"), std::string::npos) << in_process.failure;
+  EXPECT_TRUE(over_can.rig_fault);
+  EXPECT_NE(over_can.failure.find("satur"), std::string::npos) << over_can.failure;
+  EXPECT_GT(bench.vr.mechanics().mountOverload().count, 0);
+  EXPECT_GT(bench.vr.mechanics().mountOverload().first_force_N, 8.0);
+  EXPECT_GT(bench.vr.mechanics().mountOverload().first_time_s, 0.0);
+}
+
 }  // namespace
 }  // namespace dockhil
 
