@@ -47,6 +47,28 @@ CompliantMountParams params(double zeta) {
   return p;
 }
 
+// The plant's contact for the in-plant tests: a half-space face on the mounted body (A) and a
+// 50 mm ball on P, its centre at (ball_x, 0, 0.05) in P, under a linear law of 1e5 N/m; P half a
+// turn about x, 0.3 m above the top at home, so that the ball faces the face.
+void faceAndBall(model::PlantParams& pp, const model::StewartKinematics& kin, double ball_x = 0.0) {
+  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
+  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
+  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
+  pp.contact_model = model::ContactModel::kGeometric;
+  ShapeSpec face;
+  face.name = "face";
+  face.type = ShapeType::kHalfspace;
+  ShapeSpec ball;
+  ball.name = "ball";
+  ball.type = ShapeType::kSphere;
+  ball.radius_m = 0.05;
+  ball.pose.position_m = Vec3(ball_x, 0.0, 0.05);
+  pp.geometric.active = {"active", {face}, {}, {}};
+  pp.geometric.passive = {"passive", {ball}, {}, {}};
+  pp.geometric.law.law = NormalLaw::kLinear;
+  pp.geometric.law.stiffness = 1e5;
+}
+
 // A load on the body: force F through the body's centre and a couple T.
 Wrench loadAtCentre(const CompliantMount& m, const Vec3& F, const Vec3& T) {
   const Vec3 centre = m.params().frame_in_A.position_m + m.state().displacement_m;
@@ -238,22 +260,7 @@ TEST(CompliantMount, InThePlantTheSensorReadsTheSeriesSpringsForce) {
   model::PlantParams pp;
   pp.sensor.noise_force_N = pp.sensor.noise_torque_Nm = 0.0;
   pp.sensor.quantum_force_N = pp.sensor.quantum_torque_Nm = 0.0;
-  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
-  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
-  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
-  pp.contact_model = model::ContactModel::kGeometric;
-  ShapeSpec face;
-  face.name = "face";
-  face.type = ShapeType::kHalfspace;
-  ShapeSpec ball;
-  ball.name = "ball";
-  ball.type = ShapeType::kSphere;
-  ball.radius_m = 0.05;
-  ball.pose.position_m = Vec3(0.0, 0.0, 0.05);
-  pp.geometric.active = {"active", {face}, {}, {}};
-  pp.geometric.passive = {"passive", {ball}, {}, {}};
-  pp.geometric.law.law = NormalLaw::kLinear;
-  pp.geometric.law.stiffness = 1e5;
+  faceAndBall(pp, kin);
   pp.geometric.mount = params(1.0);
   pp.geometric.mount.frame_in_A.position_m = Vec3::Zero();  // the force's line through the centre
   pp.geometric.mount.mass_kg = 5.0;                          // stable on the 1e5 N/m contact at 0.1 ms
@@ -363,22 +370,7 @@ TEST(CompliantMount, ContactForceBeyondTheCheckedRangeFaultsTheRig) {
   pp.sensor.noise_force_N = pp.sensor.noise_torque_Nm = 0.0;
   pp.sensor.range_force_N = 1.0;
   pp.sensor.range_torque_Nm = 1e3;
-  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
-  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
-  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
-  pp.contact_model = model::ContactModel::kGeometric;
-  ShapeSpec face;
-  face.name = "face";
-  face.type = ShapeType::kHalfspace;
-  ShapeSpec ball;
-  ball.name = "ball";
-  ball.type = ShapeType::kSphere;
-  ball.radius_m = 0.05;
-  ball.pose.position_m = Vec3(0.0, 0.0, 0.05);
-  pp.geometric.active = {"active", {face}, {}, {}};
-  pp.geometric.passive = {"passive", {ball}, {}, {}};
-  pp.geometric.law.law = NormalLaw::kLinear;
-  pp.geometric.law.stiffness = 1e5;
+  faceAndBall(pp, kin);
   pp.geometric.mount = params(1.0);
   pp.geometric.mount.frame_in_A.position_m = Vec3::Zero();
   pp.geometric.mount.mass_kg = 5.0;
@@ -425,22 +417,7 @@ TEST(CompliantMount, ContactForceBeyondTheCheckedRangeFaultsTheRig) {
 TEST(CompliantMount, DampedContactAgainstAMovingPassiveFollowsTheChainByHand) {
   const model::StewartKinematics kin(testsupport::handGeometry());
   model::PlantParams pp;
-  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
-  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
-  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
-  pp.contact_model = model::ContactModel::kGeometric;
-  ShapeSpec face;
-  face.name = "face";
-  face.type = ShapeType::kHalfspace;
-  ShapeSpec ball;
-  ball.name = "ball";
-  ball.type = ShapeType::kSphere;
-  ball.radius_m = 0.05;
-  ball.pose.position_m = Vec3(0.0, 0.0, 0.05);
-  pp.geometric.active = {"active", {face}, {}, {}};
-  pp.geometric.passive = {"passive", {ball}, {}, {}};
-  pp.geometric.law.law = NormalLaw::kLinear;
-  pp.geometric.law.stiffness = 1e5;
+  faceAndBall(pp, kin);
   pp.geometric.law.damping_Ns_per_m = 300.0;
   const double m = 1.0, km = 1e4, cm = 20.0, kc = 1e5, cc = 300.0, v = -0.05, z0 = 0.001;
   CompliantMountParams& mp = pp.geometric.mount;
@@ -506,23 +483,8 @@ TEST(CompliantMount, DampedContactAgainstAMovingPassiveFollowsTheChainByHand) {
 TEST(CompliantMount, AnOffAxisBallTurnsTheBodyByTheStaticBalance) {
   const model::StewartKinematics kin(testsupport::handGeometry());
   model::PlantParams pp;
-  pp.P_in_top.position_m = Vec3(0, 0, 0.3);
-  pp.P_in_top.orientation = model::Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX()));
-  pp.A_in_base = kin.geometry().home_top_in_base * pp.P_in_top;
-  pp.contact_model = model::ContactModel::kGeometric;
-  ShapeSpec face;
-  face.name = "face";
-  face.type = ShapeType::kHalfspace;
-  ShapeSpec ball;
-  ball.name = "ball";
-  ball.type = ShapeType::kSphere;
-  ball.radius_m = 0.05;
   const double a = 0.03, d0 = 0.001, kc = 1e5, kt = 2e4, kr = 200.0;
-  ball.pose.position_m = Vec3(a, 0.0, 0.05);
-  pp.geometric.active = {"active", {face}, {}, {}};
-  pp.geometric.passive = {"passive", {ball}, {}, {}};
-  pp.geometric.law.law = NormalLaw::kLinear;
-  pp.geometric.law.stiffness = kc;
+  faceAndBall(pp, kin, a);  // the law's stiffness is kc
   CompliantMountParams& mp = pp.geometric.mount;
   mp.enabled = true;
   mp.stiffness_N_per_m = Vec3(kt, kt, kt);
