@@ -658,16 +658,17 @@ TEST(VirtualRigScenario, CanRunEndsOnTheSameFollowingErrorAsTheInProcessRun) {
               0.02 * q(in_process, "peak_buffer_force_N"));
 }
 
-// A capture latch over CAN: the virtual rig's plant holds the latch (model::PlatformMechanics,
-// shared with the in-process plant), so the CAN run captures, holds and releases as the in-process
-// one does and ends in done (the seed-002 geometry, a face and a sphere, closing at 10 mm/s; the
-// latch closes 2 mm before contact and opens 0.1 s before the stop).
-TEST(VirtualRigScenario, ALatchedCaptureReleasedBeforeTheStopEndsInDoneOverCanAsInProcess) {
-  const std::string file = std::string(::testing::TempDir()) + "/dockhil_vrig_latch_" + std::to_string(::getpid()) + ".yaml";
+// The seed-002 geometry as a scenario file in the test's temporary directory (300 + 300 kg, a
+// face and a 50 mm ball 5 mm apart closing at 10 mm/s, a linear 1e5 N/m law, 1 s), `tail` after
+// its contact's passive line (more contact keys indented, or a top-level block); "" if it could
+// not be written.
+std::string writeSeed002GeometryScenario(const std::string& tag, const std::string& name, const std::string& tail) {
+  const std::string file =
+      std::string(::testing::TempDir()) + "/dockhil_vrig_" + tag + "_" + std::to_string(::getpid()) + ".yaml";
   std::FILE* f = std::fopen(file.c_str(), "w");
-  ASSERT_NE(f, nullptr);
+  if (f == nullptr) return "";
   std::fprintf(f, "%s",
-               ("name: seed-002 geometry, latched\nsource: test\nrig: " + std::string(DOCKHIL_SOURCE_DIR) +
+               ("name: seed-002 geometry, " + name + "\nsource: test\nrig: " + std::string(DOCKHIL_SOURCE_DIR) +
                 "/config/validation.yaml\n"
                 "spacecraft:\n"
                 "  active: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]],\n"
@@ -682,10 +683,22 @@ TEST(VirtualRigScenario, ALatchedCaptureReleasedBeforeTheStopEndsInDoneOverCanAs
                 "  active: {name: face, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3}, shapes: [{name: plane, type: halfspace}]}\n"
                 "  passive: {name: ball, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3},\n"
                 "            shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]}\n"
-                "capture: {point_in_A: [0, 0, 0.05], point_in_P: [0, 0, 0.05], radius_m: 0.002, release_after_s: 0.3,\n"
-                "          end_after_s: 0.4, latch: {stiffness_N_per_m: 2.0e4, damping_Ns_per_m: 2.4e3, ramp_s: 0.03}}\n")
+                + tail)
                    .c_str());
   std::fclose(f);
+  return file;
+}
+
+// A capture latch over CAN: the virtual rig's plant holds the latch (model::PlatformMechanics,
+// shared with the in-process plant), so the CAN run captures, holds and releases as the in-process
+// one does and ends in done (the seed-002 geometry, a face and a sphere, closing at 10 mm/s; the
+// latch closes 2 mm before contact and opens 0.1 s before the stop).
+TEST(VirtualRigScenario, ALatchedCaptureReleasedBeforeTheStopEndsInDoneOverCanAsInProcess) {
+  const std::string file = writeSeed002GeometryScenario(
+      "latch", "latched",
+      "capture: {point_in_A: [0, 0, 0.05], point_in_P: [0, 0, 0.05], radius_m: 0.002, release_after_s: 0.3,\n"
+      "          end_after_s: 0.4, latch: {stiffness_N_per_m: 2.0e4, damping_Ns_per_m: 2.4e3, ramp_s: 0.03}}\n");
+  ASSERT_FALSE(file.empty());
   validation::ScenarioSpec spec = validation::loadScenario(file);
   const model::StewartGeometry g = validation::resolveScenario(spec);
   const model::StewartKinematics kin(g);
@@ -717,29 +730,11 @@ TEST(VirtualRigScenario, ALatchedCaptureReleasedBeforeTheStopEndsInDoneOverCanAs
 // in-process rig faults naming contact.mount, the virtual rig's F/T device reports saturation
 // over CAN (the seed-002 geometry).
 TEST(VirtualRigScenario, AMountedContactBeyondTheCheckedRangeFaultsInProcessAndOverCan) {
-  const std::string file = std::string(::testing::TempDir()) + "/dockhil_vrig_mount_" + std::to_string(::getpid()) + ".yaml";
-  std::FILE* f = std::fopen(file.c_str(), "w");
-  ASSERT_NE(f, nullptr);
-  std::fprintf(f, "%s",
-               ("name: seed-002 geometry, mounted\nsource: test\nrig: " + std::string(DOCKHIL_SOURCE_DIR) +
-                "/config/validation.yaml\n"
-                "spacecraft:\n"
-                "  active: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]],\n"
-                "           port_in_body: {position_m: [0, 0, 0.6]}, thrust_N: [0, 0, 0]}\n"
-                "  passive: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]],\n"
-                "            port_in_body: {position_m: [0, 0, -0.6]}}\n"
-                "initial: {P_in_A: {position_m: [0.0, 0.0, 0.005]}, twist_in_A: {linear_mps: [0.0, 0.0, -0.010], angular_radps: [0, 0, 0]}}\n"
-                "duration_s: 1.0\n"
-                "contact:\n"
-                "  model: geometric\n"
-                "  law: {type: linear, stiffness_N_per_m: 1.0e5}\n"
-                "  active: {name: face, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3}, shapes: [{name: plane, type: halfspace}]}\n"
-                "  passive: {name: ball, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3},\n"
-                "            shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]}\n"
-                "  mount: {stiffness_N_per_m: [1.0e6, 1.0e6, 1.0e4], stiffness_Nm_per_rad: [1.0e5, 1.0e5, 1.0e5],\n"
-                "          mass_kg: 10.0, inertia_kgm2: [0.1, 0.1, 0.1]}\n")
-                   .c_str());
-  std::fclose(f);
+  const std::string file = writeSeed002GeometryScenario(
+      "mount", "mounted",
+      "  mount: {stiffness_N_per_m: [1.0e6, 1.0e6, 1.0e4], stiffness_Nm_per_rad: [1.0e5, 1.0e5, 1.0e5],\n"
+      "          mass_kg: 10.0, inertia_kgm2: [0.1, 0.1, 0.1]}\n");
+  ASSERT_FALSE(file.empty());
   validation::ScenarioSpec spec = validation::loadScenario(file, {"sensor.range_force_N=8"});
   const model::StewartGeometry g = validation::resolveScenario(spec);
   const model::StewartKinematics kin(g);
