@@ -318,6 +318,23 @@ TEST(Calibrate, RepeatsRunOnConsecutiveSeedsAndReportTheMeanAndItsStandardError)
   EXPECT_NE(calibrationYaml(res, cfg, ref).find("# dockhil-calibrate: runs 6, "), std::string::npos);
 }
 
+// The stopping rules' prescribed runs: R cycles through four values whose mean is 1.002 (0.2 %
+// off, twice the 0.1 % target), wide (standard error of a 4-run mean by hand sqrt(68e-6 / 12))
+// or narrow (sqrt(1e-6 / 12)); wnc = wn; `k` counts the runs made.
+std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> prescribedRebounds(bool wide,
+                                                                                                        std::size_t& k) {
+  const std::vector<double> rs = wide ? std::vector<double>{0.999, 1.005, 0.997, 1.007}
+                                      : std::vector<double>{1.0015, 1.0025, 1.0015, 1.0025};
+  return [rs, &k](const config::RigConfig&, const model::StewartKinematics&) {
+    RunResult r;
+    r.metrics.ok = true;
+    r.metrics.rebound = rs[k++ % 4];
+    r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+    r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
+    return r;
+  };
+}
+
 // The stopping rule on runs whose R the test prescribes (o.run returns them; wnc = wn): a mean
 // 0.2 % off the target's 0.1 % with a standard error (by hand 0.00238) larger than that is noise
 // the search must not chase — it stops after the first iteration, targets not met, noise-limited;
@@ -329,20 +346,11 @@ TEST(Calibrate, RepeatsStopWhenWhatRemainsIsBelowTheStandardError) {
   const model::StewartGeometry geo = config::loadPlatform(cfg);
   const model::StewartKinematics kin(geo);
   for (const bool wide : {true, false}) {
-    const std::vector<double> rs = wide ? std::vector<double>{0.999, 1.005, 0.997, 1.007}
-                                        : std::vector<double>{1.0015, 1.0025, 1.0015, 1.0025};
     std::size_t k = 0;
     CalibrateOptions o;
     o.repeats = 4;
     o.max_iterations = 2;
-    o.run = [&](const config::RigConfig&, const model::StewartKinematics&) {
-      RunResult r;
-      r.metrics.ok = true;
-      r.metrics.rebound = rs[k++ % 4];
-      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
-      r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
-      return r;
-    };
+    o.run = prescribedRebounds(wide, k);
     const CalibrationResult res = calibrate(cfg, kin, o);
     ASSERT_TRUE(res.error.empty()) << res.error;
     EXPECT_FALSE(res.converged);
@@ -586,21 +594,12 @@ TEST(Calibrate, JointRepeatsStopWhenEveryCaseIsWithinItsStandardError) {
   const TwoCases t;
   const model::StewartKinematics kin(t.geo);
   for (const bool wide : {true, false}) {
-    const std::vector<double> rs = wide ? std::vector<double>{0.999, 1.005, 0.997, 1.007}
-                                        : std::vector<double>{1.0015, 1.0025, 1.0015, 1.0025};
     std::size_t k = 0;
     CalibrateOptions o;
     o.repeats = 4;
     o.max_iterations = 1;
     o.adjust_kp = false;
-    o.run = [&](const config::RigConfig&, const model::StewartKinematics&) {
-      RunResult r;
-      r.metrics.ok = true;
-      r.metrics.rebound = rs[k++ % 4];
-      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
-      r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
-      return r;
-    };
+    o.run = prescribedRebounds(wide, k);
     const std::vector<CalibrationCase> cases{{"start", &t.c0, &kin}, {"5e4", &t.c1, &kin}};
     const JointCalibrationResult res = calibrateJoint(cases, o);
     ASSERT_TRUE(res.error.empty()) << res.error;
