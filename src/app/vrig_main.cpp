@@ -78,7 +78,8 @@ const char* kUsage =
     "                       (docs/can.md); a path that cannot be opened is exit 2.\n"
     "  --report FILE        At exit, write JSON about every drive: state, error code, when it left\n"
     "                       Operation Enabled and how long after the master's last heartbeat,\n"
-    "                       its leg length then and now, the stroke (tests; see test/vcan).\n"
+    "                       its leg length then and now, the stroke, and a compliant mount's\n"
+    "                       overload (contact.mount; tests, see test/vcan).\n"
     "  --free-after-idle S  Lockstep: once no frame arrived for S seconds of real time (after a\n"
     "                       drive was enabled), go on in real time, as a real rig's clock does\n"
     "                       when its master dies (drive timers such as the heartbeat consumer\n"
@@ -352,6 +353,7 @@ int run(const Options& o) {
   const double t0 = monotonicSeconds();
   double last_frame = t0;
   bool stream_reported = false;
+  long overloads_reported = 0;  // the present rig's mount overloads already named (per session)
   int restarts_seen = 0;  // VirtualRig::sessionRestarts() last reported
   bool went_free = false;  // --free-after-idle: lockstep until the master went quiet, then real time
   double free_wall0 = 0.0, free_rig0 = 0.0;
@@ -408,6 +410,7 @@ int run(const Options& o) {
         if (!o.quiet) printCounters("case change", *rig, current);
         restarts_before += rig->sessionRestarts();
         rig_owner = makeRig(k);
+        overloads_reported = 0;
         rig = rig_owner.get();
         current = k;
       }
@@ -429,11 +432,24 @@ int run(const Options& o) {
     if (restarts_before + rig->sessionRestarts() != restarts_seen) {
       restarts_seen = restarts_before + rig->sessionRestarts();
       stream_reported = false;
+      overloads_reported = 0;
       if (!o.quiet) {
         std::printf("dockhil-vrig: new master session (%d): drives re-booted, platform at the start pose, rig time 0\n",
                     restarts_seen + 1);
         std::fflush(stdout);
       }
+    }
+    // The compliant mount's contact force beyond sensor.range_force_N: the F/T device reports
+    // saturation from now on (the executive faults on it as on any saturated sensor), and the rig
+    // names the cause, which the sensor's overload bit cannot (even with --quiet: it ends the run).
+    if (const model::PlatformMechanics::MountOverload& ov = rig->mechanics().mountOverload();
+        ov.count > 0 && overloads_reported == 0) {
+      overloads_reported = ov.count;
+      std::fprintf(stderr,
+                   "dockhil-vrig: plant: contact force %.4g N at rig time %.4f s beyond sensor.range_force_N %.4g N "
+                   "(contact.mount's stability assumption): the F/T sensor reports saturation from now on\n",
+                   ov.first_force_N, ov.first_time_s, ov.limit_N);
+      std::fflush(stderr);
     }
     if (!o.quiet && !stream_reported && rig->stats().stream_started_s >= 0.0) {
       std::printf("dockhil-vrig: F/T stream started at rig time %.3f s\n", rig->stats().stream_started_s);

@@ -122,6 +122,14 @@ std::string DriveWatch::json() const {
   j += "  \"rounds\": " + std::to_string(s.ticks) + ",\n";
   j += "  \"frames_received\": " + std::to_string(s.frames_received) + ",\n";
   j += "  \"faults_fired\": " + std::to_string(s.faults_fired) + ",\n";
+  // The compliant mount's contact force beyond sensor.range_force_N (the F/T device reports
+  // saturation from then on): when it first happened in this session, or null.
+  const model::PlatformMechanics::MountOverload& o = rig_->mechanics().mountOverload();
+  if (o.count > 0)
+    j += "  \"mount_overload\": {\"count\": " + std::to_string(o.count) + ", \"first_time_s\": " + num(o.first_time_s) +
+         ", \"first_force_N\": " + num(o.first_force_N) + ", \"limit_N\": " + num(o.limit_N) + "},\n";
+  else
+    j += "  \"mount_overload\": null,\n";
   j += "  \"drives\": [\n";
   for (int i = 0; i < model::kNumLegs; ++i) {
     const auto& d = drives_[static_cast<std::size_t>(i)];

@@ -94,7 +94,8 @@ class DriveWatch {
   /// it replaced).
   [[nodiscard]] int session() const { return session_base_ + session_restarts_ + 1; }
   /// The report as JSON (the master session, rig time, clock, the rig time it went on in real time, the largest rig-time step between two observations,
-  /// the rig's counters, per drive: node, bus, state, NMT state, error code, consumer heartbeat
+  /// the rig's counters, the compliant mount's overload (`mount_overload`: its count, first time,
+  /// force and the limit, or null), per drive: node, bus, state, NMT state, error code, consumer heartbeat
   /// entry, master heartbeats, stop time, state and error at the stop, lengths then and now, the
   /// stroke limits).
   [[nodiscard]] std::string json() const;

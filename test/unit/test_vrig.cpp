@@ -12,6 +12,8 @@
 
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
+
 #include "dockhil/config/rig_config.h"
 #include "dockhil/exec/executive.h"
 #include "dockhil/exec/loop_runner.h"
@@ -747,9 +749,21 @@ TEST(VirtualRigScenario, AMountedContactBeyondTheCheckedRangeFaultsInProcessAndO
   EXPECT_NE(in_process.failure.find("sensor.range_force_N 8 N"), std::string::npos) << in_process.failure;
   EXPECT_TRUE(over_can.rig_fault);
   EXPECT_NE(over_can.failure.find("satur"), std::string::npos) << over_can.failure;
-  EXPECT_GT(bench.vr.mechanics().mountOverload().count, 0);
-  EXPECT_GT(bench.vr.mechanics().mountOverload().first_force_N, 8.0);
-  EXPECT_GT(bench.vr.mechanics().mountOverload().first_time_s, 0.0);
+  const model::PlatformMechanics::MountOverload& o = bench.vr.mechanics().mountOverload();
+  EXPECT_GT(o.count, 0);
+  EXPECT_GT(o.first_force_N, 8.0);
+  EXPECT_GT(o.first_time_s, 0.0);
+  // The sensor's overload bit cannot say why; dockhil-vrig's report (--report) names the cause:
+  // the overload the rig's own plant recorded, with the limit the scenario set.
+  app::DriveWatch watch(spec.cfg, kin, bench.rig_ports);
+  watch.attach(bench.vr);
+  const nlohmann::json report = nlohmann::json::parse(watch.json());
+  ASSERT_TRUE(report.contains("mount_overload")) << watch.json();
+  ASSERT_TRUE(report["mount_overload"].is_object()) << watch.json();
+  EXPECT_EQ(report["mount_overload"]["count"].get<long>(), o.count);
+  EXPECT_DOUBLE_EQ(report["mount_overload"]["limit_N"].get<double>(), 8.0);
+  EXPECT_NEAR(report["mount_overload"]["first_force_N"].get<double>(), o.first_force_N, 1e-8 * o.first_force_N);  // %.9g
+  EXPECT_NEAR(report["mount_overload"]["first_time_s"].get<double>(), o.first_time_s, 1e-9);
 }
 
 }  // namespace
