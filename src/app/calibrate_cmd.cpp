@@ -140,6 +140,10 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
     std::fprintf(stderr, "dockhil calibrate: %s\n", res.error.c_str());
     return 4;  // a hard error (the runs failed), not "targets not met"
   }
+  if (o.repeats > 1)
+    std::printf("  %d runs; trial steps: %zu accepted, %d refused (measured cost above the present step's by more than "
+                "%.0f standard deviations of the difference, or a case faulted)\n",
+                res.runs, res.steps.size() - 1, res.refused_trials, validation::kJointTrialRefuseZ);
   if (res.noise_limited)
     std::printf("  the step kept: every case's remaining error is below the standard error of its mean of %d runs; more "
                 "--repeats resolve smaller errors\n",

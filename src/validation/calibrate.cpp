@@ -66,12 +66,51 @@ CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinema
   return s;
 }
 
+/// The configuration records F/T noise: the plant's (sensor.noise_*) or what identify measured.
+bool recordsNoise(const config::RigConfig& cfg) {
+  return cfg.plant.sensor.noise_force_N > 0.0 || cfg.plant.sensor.noise_torque_Nm > 0.0 || cfg.measured_force_noise_N > 0.0;
+}
+
 double score(const CalibrationStep& s, const CalibrateOptions& o) {
   if (!s.ok) return 1e300;
   return std::max(s.rebound_error / o.target_rebound_error, s.frequency_error / o.target_frequency_error);
 }
 
 }  // namespace
+
+std::string identicalRepeatsError(const std::vector<double>& run_rebound, const std::vector<double>& run_wnc_over_wn,
+                                  const config::RigConfig& cfg) {
+  if (run_rebound.size() < 2 || !recordsNoise(cfg)) return {};
+  for (std::size_t k = 1; k < run_rebound.size(); ++k)
+    if (run_rebound[k] != run_rebound[0] || run_wnc_over_wn[k] != run_wnc_over_wn[0]) return {};
+  char buf[640];
+  std::snprintf(buf, sizeof buf,
+                "the %zu repeats of an evaluation came out bit-identical (R %.9f, wnc/wn %.9f in every run) although the "
+                "configuration records F/T noise (sensor.noise_force_N %g N, sensor.noise_torque_Nm %g N m, "
+                "compensation.measured_force_noise_N %g N): the runs ignore their seed, so the pooled spread and the "
+                "standard errors would be 0, a precision the search does not have. Over CAN start the rig with "
+                "`dockhil-vrig --session-seeds` (each session on the next sensor.seed; a real rig repeats the physical "
+                "run), or calibrate with --repeats 1",
+                run_rebound.size(), run_rebound[0], run_wnc_over_wn[0], cfg.plant.sensor.noise_force_N,
+                cfg.plant.sensor.noise_torque_Nm, cfg.measured_force_noise_N);
+  return buf;
+}
+
+double jointDifferenceStep(double widened, double value, double scale) {
+  const double cap = kJointMaxStepFraction * std::abs(value) / scale;
+  return std::max(1.0, std::min(widened, cap));
+}
+
+double shrinkResidual(double e, double se) { return std::copysign(std::max(0.0, std::abs(e) - se), e); }
+
+double jointTrialAllowance(const std::vector<double>& cur, const std::vector<double>& trial, const std::vector<double>& se) {
+  double v = 0.0;
+  for (std::size_t j = 0; j < cur.size(); ++j) {
+    const double sum = cur[j] + trial[j];
+    v += 2.0 * sum * sum * se[j] * se[j];
+  }
+  return kJointTrialRefuseZ * std::sqrt(v);
+}
 
 int defaultCalibrationRepeats(const config::RigConfig& cfg) {
   return cfg.measured_force_noise_N > kCalibrationNoiseThresholdN ? kNoisyCalibrationRepeats : 1;
@@ -100,6 +139,11 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
     CalibrationStep s = runOnce(cfg, kin, it, static_cast<std::uint64_t>(it - 1) * static_cast<std::uint64_t>(std::max(1, o.repeats)),
                                 delay, kp, o);
     if (s.ok && s.repeats > 1) {
+      if (std::string e = identicalRepeatsError(s.run_rebound, s.run_wnc_over_wn, cfg); !e.empty()) {
+        consider(s);
+        res.error = "iteration " + std::to_string(it) + ": " + e;
+        return res;
+      }
       for (std::size_t k = 0; k < s.run_rebound.size(); ++k) {
         ss_r += (s.run_rebound[k] - s.rebound) * (s.run_rebound[k] - s.rebound);
         ss_w += (s.run_wnc_over_wn[k] - s.wnc_over_wn) * (s.run_wnc_over_wn[k] - s.wnc_over_wn);
@@ -127,11 +171,13 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
     // With repeats: a target the mean misses by less than its standard error cannot be told
     // from the noise; adjusting for it would fit the repeats' noise. Such a term is held, and the
     // search stops when both are.
+    // The stop waits for a pooled spread of kMinNoiseStopDof degrees of freedom (the terms are
+    // held before that: the next iterations repeat the same parameters, and the pool grows).
     const bool noisy = s.repeats > 1;
     const bool r_done = noisy && (s.rebound_error <= o.target_rebound_error || s.rebound_error <= s.rebound_se);
     const bool f_done = noisy && (!o.adjust_kp || s.frequency_error <= o.target_frequency_error ||
                                   s.frequency_error <= s.wnc_over_wn_se);
-    if (r_done && f_done) {
+    if (r_done && f_done && dof >= kMinNoiseStopDof) {
       res.noise_limited = true;
       break;
     }
@@ -271,13 +317,12 @@ JointStep evaluateJoint(const std::vector<CalibrationCase>& cases, const Calibra
 Eigen::VectorXd jointResiduals(const JointStep& j, const CalibrateOptions& o, const std::vector<double>* se_r,
                                const std::vector<double>* se_w, double& cost) {
   Eigen::VectorXd r(static_cast<Eigen::Index>(2 * j.cases.size()));
-  const auto shrink = [](double e, double se) { return std::copysign(std::max(0.0, std::abs(e) - se), e); };
   cost = 0.0;
   for (std::size_t i = 0; i < j.cases.size(); ++i) {
     const CalibrationStep& s = j.cases[i];
     double er = s.rebound - 1.0, ef = s.wnc_over_wn - 1.0;
-    if (se_r != nullptr) er = shrink(er, (*se_r)[i]);
-    if (se_w != nullptr) ef = shrink(ef, (*se_w)[i]);
+    if (se_r != nullptr) er = shrinkResidual(er, (*se_r)[i]);
+    if (se_w != nullptr) ef = shrinkResidual(ef, (*se_w)[i]);
     const double re = s.ok ? er / o.target_rebound_error : 1e3;
     const double fe = s.ok ? ef / o.target_frequency_error : 1e3;
     r[static_cast<Eigen::Index>(2 * i)] = re;
@@ -287,6 +332,13 @@ Eigen::VectorXd jointResiduals(const JointStep& j, const CalibrateOptions& o, co
   return r;
 }
 
+}  // namespace
+
+namespace {
+/// calibrateJoint: an evaluation's repeats were bit-identical on a noisy configuration.
+struct IdenticalRepeats {
+  std::string what;
+};
 }  // namespace
 
 JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases, const CalibrateOptions& options,
@@ -327,126 +379,143 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
     for (std::size_t i = 0; i < cases.size(); ++i) {
       se_r[i] = pools[i].seR(n_rep);
       se_w[i] = pools[i].seW(n_rep);
+      const CalibrationStep& s = j.cases[i];
+      if (noisy && s.ok)
+        if (std::string e = identicalRepeatsError(s.run_rebound, s.run_wnc_over_wn, *cases[i].cfg); !e.empty())
+          throw IdenticalRepeats{"case " + std::to_string(i + 1) + " (" + cases[i].name + "), evaluation " + std::to_string(it) +
+                                 ": " + e};
     }
     return j;
   };
-  // The residuals as measured, and (with repeats) shrunk by the present standard errors: the
-  // steps and the trials' comparison use the shrunk ones, the Jacobian the measured ones.
+  // The residuals as measured, and (with repeats) shrunk by the present standard errors: the LM
+  // steps use the shrunk ones; the Jacobian and the trials' comparison the measured ones.
   double cost_unused = 0.0;
-  const auto raw = [&](const JointStep& j) { return jointResiduals(j, o, nullptr, nullptr, cost_unused); };
-  const auto shrunk = [&](const JointStep& j, double& cost) {
-    return noisy ? jointResiduals(j, o, &se_r, &se_w, cost) : jointResiduals(j, o, nullptr, nullptr, cost);
+  const auto raw = [&](const JointStep& j, double& cost) { return jointResiduals(j, o, nullptr, nullptr, cost); };
+  const auto shrunk = [&](const JointStep& j) {
+    double unused = 0.0;
+    return noisy ? jointResiduals(j, o, &se_r, &se_w, unused) : jointResiduals(j, o, nullptr, nullptr, unused);
   };
-  // With repeats: every case's mean within each target or within its standard error.
+  // With repeats: every case's pool has kMinNoiseStopDof degrees of freedom, and every case's mean
+  // is within each target or within its standard error.
   const auto held = [&](const JointStep& j) {
     for (std::size_t i = 0; i < j.cases.size(); ++i) {
       const CalibrationStep& s = j.cases[i];
-      if (!s.ok || std::abs(s.rebound - 1.0) > std::max(o.target_rebound_error, se_r[i]) ||
+      if (!s.ok || pools[i].dof < kMinNoiseStopDof || std::abs(s.rebound - 1.0) > std::max(o.target_rebound_error, se_r[i]) ||
           std::abs(s.wnc_over_wn - 1.0) > std::max(o.target_frequency_error, se_w[i]))
         return false;
     }
     return true;
   };
-  JointStep cur = eval(++evals, x);
-  double cur_cost = 0.0;
-  Eigen::VectorXd r = shrunk(cur, cur_cost);
-  cur.cost = cur_cost;
-  res.steps.push_back(cur);
-  if (report) report(cur);
-  res.best = cur;
-  if (cur.worst >= 1e300) {
-    res.error = "the first runs failed";
-    for (const auto& s : cur.cases)
-      if (!s.ok) res.error += ": " + s.failure;
-    return res;
-  }
-  // With repeats the damping never falls below 1 (kJointNoisyLambdaMin): the directions the cases
-  // hardly tell apart (delay against S(s)'s phase) have small curvature, and there a step is the
-  // noise's; with lambda 1 each is at most half its Gauss-Newton length along a parameter.
-  double lambda = noisy ? kJointNoisyLambdaMin : 1e-2;
-  Eigen::MatrixXd J_sum = Eigen::MatrixXd::Zero(r.size(), n_par);  // repeats: the estimates' sum
-  int j_count = 0;
-  for (int it = 1; it <= o.max_iterations && cur.worst > 1.0; ++it) {
-    if (noisy && held(cur)) break;  // what remains is below what the repeats resolve
-    // With repeats the finite-difference steps are widened so that a column is a slope (see
-    // kJointNoisyStepPerSe); without, the noise-free steps.
-    double h = 1.0;
-    if (noisy)
-      for (std::size_t i = 0; i < cases.size(); ++i)
-        h = std::max({h, kJointNoisyStepPerSe * se_r[i] / o.target_rebound_error,
-                      kJointNoisyStepPerSe * se_w[i] / o.target_frequency_error});
-    const Eigen::VectorXd r_meas = noisy ? raw(cur) : r;
-    Eigen::MatrixXd J(r.size(), n_par);
-    for (int k = 0; k < n_par; ++k) {
-      // Forward difference; a case that faults there (its residual 1e3 is no slope) -> backward,
-      // then half steps; none usable: the parameter is held this iteration (a zero column).
-      J.col(k).setZero();
-      for (const double d : {1.0, -1.0, 0.5, -0.5}) {
-        const JointStep jk = eval(evals, shifted(x, k, d * h));
-        if (jk.worst >= 1e300) continue;
-        J.col(k) = (raw(jk) - r_meas) / (d * h);  // per unit of scale[k]
-        break;
+  try {
+    JointStep cur = eval(++evals, x);
+    double cur_cost = 0.0;
+    Eigen::VectorXd r_raw = raw(cur, cur_cost);
+    Eigen::VectorXd r = noisy ? shrunk(cur) : r_raw;
+    cur.cost = cur_cost;
+    res.steps.push_back(cur);
+    if (report) report(cur);
+    res.best = cur;
+    if (cur.worst >= 1e300) {
+      res.error = "the first runs failed";
+      for (const auto& s : cur.cases)
+        if (!s.ok) res.error += ": " + s.failure;
+      return res;
+    }
+    // With repeats the damping never falls below 1 (kJointNoisyLambdaMin): the directions the cases
+    // hardly tell apart (delay against S(s)'s phase) have small curvature, and there a step is the
+    // noise's; with lambda 1 each is at most half its Gauss-Newton length along a parameter.
+    double lambda = noisy ? kJointNoisyLambdaMin : 1e-2;
+    Eigen::MatrixXd J_sum = Eigen::MatrixXd::Zero(r.size(), n_par);  // repeats: the estimates' sum
+    int j_count = 0;
+    // The residuals' standard errors in target units, as the comparison of a trial needs them.
+    const auto residualSe = [&]() {
+      std::vector<double> se(2 * cases.size());
+      for (std::size_t i = 0; i < cases.size(); ++i) {
+        se[2 * i] = se_r[i] / o.target_rebound_error;
+        se[2 * i + 1] = se_w[i] / o.target_frequency_error;
       }
-    }
-    if (noisy) {  // the mean of the iterations' estimates: the slopes hardly move, the noise averages
-      J_sum += J;
-      ++j_count;
-      J = J_sum / j_count;
-    }
-    const Eigen::MatrixXd A = J.transpose() * J;
-    if (noisy) {  // the residuals shrunk by the standard errors as they stand now
-      r = shrunk(cur, cur_cost);
-      cur.cost = cur_cost;
-    }
-    const Eigen::VectorXd g = J.transpose() * r;
-    bool accepted = false;
-    for (int tries = 0; tries < 6 && !accepted; ++tries) {
-      Eigen::MatrixXd M = A;
-      for (int k = 0; k < n_par; ++k) M(k, k) += lambda * std::max(A(k, k), 1e-9);
-      const Eigen::VectorXd step = M.ldlt().solve(-g);
-      JointParams trial = x;
-      for (int k = 0; k < n_par; ++k) trial = shifted(trial, k, step[k]);
-      // Stay within the start's delay window.
-      trial.delay_s = std::clamp(trial.delay_s, std::max(0.0, c0.transport_delay_s - o.max_delay_change_s),
-                                 c0.transport_delay_s + o.max_delay_change_s);
-      JointStep t = eval(++evals, trial);
-      double t_cost = 0.0;
-      const Eigen::VectorXd rt = shrunk(t, t_cost);
-      t.cost = t_cost;
-      if (noisy) {  // the present step compared with the same standard errors
-        r = shrunk(cur, cur_cost);
-        cur.cost = cur_cost;
+      return se;
+    };
+    for (int it = 1; it <= o.max_iterations && cur.worst > 1.0; ++it) {
+      if (noisy && held(cur)) break;  // what remains is below what the repeats resolve
+      // With repeats the finite-difference steps are widened so that a column is a slope (see
+      // kJointNoisyStepPerSe), each capped at a fraction of its parameter (jointDifferenceStep);
+      // without, the noise-free steps.
+      double h_wide = 1.0;
+      if (noisy)
+        for (std::size_t i = 0; i < cases.size(); ++i)
+          h_wide = std::max({h_wide, kJointNoisyStepPerSe * se_r[i] / o.target_rebound_error,
+                             kJointNoisyStepPerSe * se_w[i] / o.target_frequency_error});
+      Eigen::MatrixXd J(r.size(), n_par);
+      for (int k = 0; k < n_par; ++k) {
+        const int pk = active[static_cast<std::size_t>(k)];
+        const double h = noisy ? jointDifferenceStep(h_wide, x.at(pk), scale[pk]) : 1.0;
+        // Forward difference; a case that faults there (its residual 1e3 is no slope) -> backward,
+        // then half steps; none usable: the parameter is held this iteration (a zero column).
+        J.col(k).setZero();
+        for (const double d : {1.0, -1.0, 0.5, -0.5}) {
+          const JointStep jk = eval(evals, shifted(x, k, d * h));
+          if (jk.worst >= 1e300) continue;
+          J.col(k) = (raw(jk, cost_unused) - r_raw) / (d * h);  // per unit of scale[k]
+          break;
+        }
       }
-      // With repeats both costs are noisy: a trial is refused only when it is worse by more than
-      // twice the standard deviation of the difference of the two costs (a step in the mean
-      // Jacobian's descent direction that the noise made look worse is still taken); the
-      // search cannot stall on one lucky draw of the present step.
-      double allowance = 0.0;
-      if (noisy && t.worst < 1e300) {
-        double v = 0.0;
-        for (std::size_t i = 0; i < cases.size(); ++i) {
-          const double s[2] = {se_r[i] / o.target_rebound_error, se_w[i] / o.target_frequency_error};
-          for (int q = 0; q < 2; ++q) {
-            const auto at = static_cast<Eigen::Index>(2 * i + static_cast<std::size_t>(q));
-            v += 4.0 * (r[at] * r[at] + rt[at] * rt[at]) * s[q] * s[q] + 4.0 * s[q] * s[q] * s[q] * s[q];
+      if (noisy) {  // the mean of the iterations' estimates: the slopes hardly move, the noise averages
+        J_sum += J;
+        ++j_count;
+        J = J_sum / j_count;
+      }
+      const Eigen::MatrixXd A = J.transpose() * J;
+      if (noisy) r = shrunk(cur);  // the residuals shrunk by the standard errors as they stand now
+      const Eigen::VectorXd g = J.transpose() * r;
+      bool accepted = false;
+      for (int tries = 0; tries < 6 && !accepted; ++tries) {
+        Eigen::MatrixXd M = A;
+        for (int k = 0; k < n_par; ++k) M(k, k) += lambda * std::max(A(k, k), 1e-9);
+        const Eigen::VectorXd step = M.ldlt().solve(-g);
+        JointParams trial = x;
+        for (int k = 0; k < n_par; ++k) trial = shifted(trial, k, step[k]);
+        // Stay within the start's delay window.
+        trial.delay_s = std::clamp(trial.delay_s, std::max(0.0, c0.transport_delay_s - o.max_delay_change_s),
+                                   c0.transport_delay_s + o.max_delay_change_s);
+        JointStep t = eval(++evals, trial);
+        double t_cost = 0.0;
+        const Eigen::VectorXd rt_raw = raw(t, t_cost);
+        t.cost = t_cost;
+        // With repeats both costs are noisy: a trial is refused only when its measured cost exceeds
+        // the present step's by more than jointTrialAllowance (a trial truly no better is refused at
+        // the one-sided level kJointTrialRefuseZ; the standard errors those of the pools now, the
+        // trial's runs in them). Without, when it is not lower.
+        bool take = false;
+        if (t.worst < 1e300) {  // never a trial where a case faulted
+          if (noisy) {
+            const std::vector<double> cv(r_raw.data(), r_raw.data() + r_raw.size());
+            const std::vector<double> tv(rt_raw.data(), rt_raw.data() + rt_raw.size());
+            take = t.cost - cur.cost < jointTrialAllowance(cv, tv, residualSe());
+          } else {
+            take = t.cost < cur.cost;
           }
         }
-        allowance = 2.0 * std::sqrt(v);
+        if (take) {
+          accepted = true;
+          x = trial;
+          r_raw = rt_raw;
+          r = noisy ? shrunk(t) : rt_raw;
+          cur = t;
+          lambda = std::max(lambda / 3.0, noisy ? kJointNoisyLambdaMin : 1e-6);
+          res.steps.push_back(cur);
+          if (report) report(cur);
+          if (cur.worst < res.best.worst) res.best = cur;
+        } else {
+          ++res.refused_trials;
+          lambda *= 4.0;
+        }
       }
-      if (t.worst < 1e300 && t.cost < cur.cost + allowance) {  // never a trial where a case faulted
-        accepted = true;
-        x = trial;
-        r = rt;
-        cur = t;
-        lambda = std::max(lambda / 3.0, noisy ? kJointNoisyLambdaMin : 1e-6);
-        res.steps.push_back(cur);
-        if (report) report(cur);
-        if (cur.worst < res.best.worst) res.best = cur;
-      } else {
-        lambda *= 4.0;
-      }
+      if (!accepted) break;  // no descent left
     }
-    if (!accepted) break;  // no descent left
+  } catch (const IdenticalRepeats& e) {
+    res.error = e.what;
+    return res;
   }
   res.converged = res.best.worst <= 1.0;
   // Of the step written (the best), not of the last one: the two differ when the search ended on

@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <random>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -337,9 +339,11 @@ std::function<RunResult(const config::RigConfig&, const model::StewartKinematics
 
 // The stopping rule on runs whose R the test prescribes (o.run returns them; wnc = wn): a mean
 // 0.2 % off the target's 0.1 % with a standard error (by hand 0.00238) larger than that is noise
-// the search must not chase — it stops after the first iteration, targets not met, noise-limited;
-// the same mean with a small spread (standard error 0.00029) is a bias it corrects: a second
-// iteration, at a longer delay (R falls as the predicted delay grows).
+// the search must not chase — it holds the delay, and stops, targets not met, noise-limited, once
+// the pooled spread has kMinNoiseStopDof (8) degrees of freedom: 3 a 4-run iteration, so at the
+// third iteration (9), the three at the same delay; the same mean with a small spread (standard
+// error 0.00029) is a bias it corrects: a second iteration, at a longer delay (R falls as the
+// predicted delay grows).
 TEST(Calibrate, RepeatsStopWhenWhatRemainsIsBelowTheStandardError) {
   const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
   const config::RigConfig cfg = config::loadRigConfig(ref);
@@ -349,7 +353,7 @@ TEST(Calibrate, RepeatsStopWhenWhatRemainsIsBelowTheStandardError) {
     std::size_t k = 0;
     CalibrateOptions o;
     o.repeats = 4;
-    o.max_iterations = 2;
+    o.max_iterations = wide ? 4 : 2;
     o.run = prescribedRebounds(wide, k);
     const CalibrationResult res = calibrate(cfg, kin, o);
     ASSERT_TRUE(res.error.empty()) << res.error;
@@ -358,9 +362,12 @@ TEST(Calibrate, RepeatsStopWhenWhatRemainsIsBelowTheStandardError) {
     EXPECT_NEAR(s.rebound, 1.002, 1e-12);
     EXPECT_NEAR(s.rebound_se, wide ? std::sqrt(68e-6 / 12.0) : std::sqrt(1e-6 / 12.0), 1e-12);
     EXPECT_EQ(res.noise_limited, wide) << s.rebound_se;
-    EXPECT_EQ(res.steps.size(), wide ? 1u : 2u);
-    EXPECT_EQ(k, wide ? 4u : 8u);
-    if (!wide) {
+    static_assert(kMinNoiseStopDof == 8);
+    EXPECT_EQ(res.steps.size(), wide ? 3u : 2u);
+    EXPECT_EQ(k, wide ? 12u : 8u);
+    if (wide) {
+      for (const CalibrationStep& x : res.steps) EXPECT_EQ(x.transport_delay_s, s.transport_delay_s);  // held
+    } else {
       EXPECT_GT(res.steps[1].transport_delay_s, s.transport_delay_s);  // R > 1: a longer delay
     }
   }
@@ -587,9 +594,11 @@ TEST(Calibrate, JointWithOneRepeatRunsEveryCaseOnItsOwnSeed) {
 
 // The joint stopping rule on runs whose R the test prescribes (o.run returns them; wnc = wn), as
 // for the single-case search: both cases' means 0.2 % off the 0.1 % target, with a standard
-// error (by hand 0.00238) larger than that: noise, the search stops after the first evaluation,
+// error (by hand 0.00238) larger than that: noise; but the first evaluation's pool (3 degrees of
+// freedom) is below kMinNoiseStopDof, so the first iteration's Jacobian (3 columns) and trial run
+// (the pool then 15 per case) and the search stops at the second iteration's start,
 // noise-limited, targets not met; the same means with a small spread (0.00029): a bias, the
-// search goes on (Jacobian runs and a trial follow).
+// search goes on (a second iteration's Jacobian runs follow).
 TEST(Calibrate, JointRepeatsStopWhenEveryCaseIsWithinItsStandardError) {
   const TwoCases t;
   const model::StewartKinematics kin(t.geo);
@@ -597,7 +606,7 @@ TEST(Calibrate, JointRepeatsStopWhenEveryCaseIsWithinItsStandardError) {
     std::size_t k = 0;
     CalibrateOptions o;
     o.repeats = 4;
-    o.max_iterations = 1;
+    o.max_iterations = 2;
     o.adjust_kp = false;
     o.run = prescribedRebounds(wide, k);
     const std::vector<CalibrationCase> cases{{"start", &t.c0, &kin}, {"5e4", &t.c1, &kin}};
@@ -610,12 +619,280 @@ TEST(Calibrate, JointRepeatsStopWhenEveryCaseIsWithinItsStandardError) {
     }
     EXPECT_EQ(res.noise_limited, wide);
     if (wide) {
-      EXPECT_EQ(k, 8u);  // one evaluation of two cases, four runs each
+      // One iteration of two cases, four runs each: the start, the Jacobian's three columns, one
+      // trial (the same parameters: every mean is 1.002, the Jacobian 0, and it is accepted).
+      EXPECT_EQ(k, 8u * (1u + 3u + 1u));
       EXPECT_NE(jointCalibrationYaml(res, t.c0, cases, "base.yaml").find("below its standard error"), std::string::npos);
     } else {
-      EXPECT_GE(k, 8u * (1u + 3u + 1u));  // the Jacobian's three columns and a trial
+      EXPECT_GT(k, 8u * (1u + 3u + 1u));  // a second iteration's Jacobian
     }
   }
+}
+
+
+// ---- The noise mechanisms of calibrate --repeats, on scripted runs (issue 9) ----
+// The runs below are scripted: R - 1 and wnc/wn - 1 a known function of the run's parameters plus
+// seeded Gaussian noise of known sigma, so the statistics the search computes are known in closed
+// form. One case (the reference rig's configuration, which records 0.02 N of F/T noise).
+
+/// The scripted truth: R - 1 = -40 /s (delay - delay0) (the reference rig's slope) and wnc/wn - 1 =
+/// 0.01 + 0.04 /Hz (fp - fp0) + 0.2 (zeta - zeta0); on top Gaussian noise of sd `sigma_r` on R
+/// (none on wnc). The run's index k is its seed offset (sensor.seed - seed0). Evaluations of 4
+/// runs: e = k / 4 (0 the start, 1-3 the Jacobian's columns, 4 the first trial). `at_trial`
+/// (optional) replaces the truth at evaluation 4: wnc/wn the start's, R - 1 at_trial(the start's).
+struct Scripted {
+  double sigma_r = 0.0;
+  std::uint64_t seed0 = 0;
+  double d0 = 0.0, fp0 = 0.0, z0 = 0.0;
+  std::function<double(double)> at_trial;  ///< R - 1 at the first trial, from the start's R - 1
+  std::mt19937_64 rng;
+  struct Run {
+    std::uint64_t k;
+    double delay, fp, zeta, rebound, wnc_over_wn;
+  };
+  std::vector<Run> runs;
+  Scripted(const config::RigConfig& c, double sigma, std::uint64_t seed)
+      : sigma_r(sigma), seed0(c.plant.sensor.seed), d0(c.compensation.transport_delay_s),
+        fp0(c.compensation.platform.natural_frequency_hz), z0(c.compensation.platform.damping_ratio), rng(seed) {}
+  std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> run() {
+    return [this](const config::RigConfig& c, const model::StewartKinematics&) {
+      const std::uint64_t k = c.plant.sensor.seed - seed0;
+      const double d = c.compensation.transport_delay_s, fp = c.compensation.platform.natural_frequency_hz,
+                   z = c.compensation.platform.damping_ratio;
+      double er = -40.0 * (d - d0);
+      double ew = 0.01 + 0.04 * (fp - fp0) + 0.2 * (z - z0);
+      if (at_trial && k / 4 == 4) {  // the first trial: wnc the start's, R - 1 from the start's (0)
+        er = at_trial(0.0);
+        ew = 0.01;
+      }
+      std::normal_distribution<double> n(0.0, sigma_r);
+      RunResult r;
+      r.metrics.ok = true;
+      r.metrics.rebound = 1.0 + er + n(rng);
+      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+      r.metrics.wn_radps = 25.0;
+      r.metrics.wnc_radps = 25.0 * (1.0 + ew);
+      runs.push_back({k, d, fp, z, r.metrics.rebound, r.metrics.wnc_radps / r.metrics.wn_radps});
+      return r;
+    };
+  }
+};
+
+/// P(T > t) for Student's t on nu degrees of freedom, by Simpson's rule on its density (the
+/// reference for a refusal rate decided on a pooled standard error).
+double studentTail(double t, int nu) {
+  const double v = nu, c = std::exp(std::lgamma((v + 1) / 2) - std::lgamma(v / 2)) / std::sqrt(v * M_PI);
+  const auto f = [&](double x) { return c * std::pow(1.0 + x * x / v, -(v + 1) / 2); };
+  const int n = 200000;  // [t, t + 400], even
+  const double h = 400.0 / n;
+  double sum = f(t) + f(t + 400.0);
+  for (int i = 1; i < n; ++i) sum += (i % 2 ? 4.0 : 2.0) * f(t + i * h);
+  return sum * h / 3.0;
+}
+
+// The trial allowance (item 1 of the review): on residuals drawn with known standard errors, a
+// trial truly no better than the present step (the same true residuals: at the optimum, 0, and
+// off it) is refused at the one-sided level Phi(-2) = 2.275 % within a binomial bound over 20000
+// draws (4 sd: +-0.42 %); a trial worse by a clear margin (every true residual 6 se further out) is
+// refused in all of 2000 draws. Reference: Phi(-2) from erfc, the binomial sd sqrt(p (1-p) / n).
+TEST(Calibrate, JointTrialAllowanceRefusesATrialNoBetterAtItsOneSidedLevel) {
+  const std::vector<double> mu{0.0, 0.0, 3.0, -5.0}, se{1.0, 0.5, 2.0, 1.0};
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const auto draw = [&](const std::vector<double>& m) {
+    std::vector<double> r(m.size());
+    for (std::size_t j = 0; j < m.size(); ++j) r[j] = m[j] + se[j] * n01(rng);
+    return r;
+  };
+  const auto cost = [](const std::vector<double>& r) {
+    double c = 0.0;
+    for (double x : r) c += x * x;
+    return c;
+  };
+  const int draws = 20000;
+  int refused = 0;
+  for (int i = 0; i < draws; ++i) {
+    const std::vector<double> c = draw(mu), t = draw(mu);
+    if (!(cost(t) - cost(c) < jointTrialAllowance(c, t, se))) ++refused;
+  }
+  const double p = 0.5 * std::erfc(kJointTrialRefuseZ / std::sqrt(2.0));
+  EXPECT_NEAR(p, 0.02275, 1e-5);
+  const double rate = static_cast<double>(refused) / draws;
+  EXPECT_NEAR(rate, p, 4.0 * std::sqrt(p * (1.0 - p) / draws)) << refused << " of " << draws;
+  std::vector<double> worse = mu;
+  for (std::size_t j = 0; j < worse.size(); ++j) worse[j] += std::copysign(6.0 * se[j], mu[j] < 0.0 ? -1.0 : 1.0);
+  for (int i = 0; i < 2000; ++i) {
+    const std::vector<double> c = draw(mu), t = draw(worse);
+    EXPECT_FALSE(cost(t) - cost(c) < jointTrialAllowance(c, t, se)) << i;
+  }
+  // The shrink: towards 0 by se, 0 within it, the sign kept.
+  EXPECT_EQ(shrinkResidual(3.0, 1.0), 2.0);
+  EXPECT_EQ(shrinkResidual(-3.0, 1.0), -2.0);
+  EXPECT_EQ(shrinkResidual(0.5, 1.0), 0.0);
+  EXPECT_EQ(shrinkResidual(-0.5, 1.0), 0.0);
+  EXPECT_EQ(shrinkResidual(0.5, 0.0), 0.5);
+}
+
+// The same rule inside the search (items 1 and 5): one scripted case at the optimum of R (R - 1 = 0
+// at the start, sd 0.4 % a run: se 2 target units for 4 runs) with wnc 5 targets off (no noise),
+// so the first iteration always makes a trial; the first trial's truth is the start's (truly no
+// better). The search compares the two with the standard error pooled over 5 evaluations of 4
+// runs (15 degrees of freedom), and the statistic is then Student t on 15: over 4000 seeded
+// searches the first trial is refused at P(T15 > 2) (by Simpson's rule, 3.19 %) within 4 binomial
+// sd (the allowance of before, unshrunk 2 sd against shrunk costs, refused 1 of the 4000: the test
+// fails on it), and the pooled variance's mean over the searches
+// is sigma^2 within 4 of its sd (sigma^2 sqrt(2 / 15 / 4000)). A first trial truly worse by 0.02
+// (10 se) is refused in every one of 200 searches.
+TEST(Calibrate, JointSearchRefusesATrialNoBetterAtItsLevelOnPooledStandardErrors) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  const double sigma = 0.004;
+  for (const bool worse : {false, true}) {
+    const int searches = worse ? 200 : 4000;
+    int refused = 0;
+    double var_sum = 0.0;
+    for (int m = 0; m < searches; ++m) {
+      Scripted sc(t.c0, sigma, 1000 + static_cast<std::uint64_t>(m));
+      sc.at_trial = [worse](double start) { return worse ? start + 0.02 : start; };
+      CalibrateOptions o;
+      o.repeats = 4;
+      o.max_iterations = 1;
+      o.adjust_kp = false;
+      o.run = sc.run();
+      const JointCalibrationResult res = calibrateJoint({{"start", &t.c0, &kin}}, o);
+      ASSERT_TRUE(res.error.empty()) << res.error;
+      ASSERT_GE(sc.runs.size(), 20u);  // the start, three Jacobian columns, a trial
+      if (res.refused_trials > 0) ++refused;
+      // The pooled variance at the first trial by the textbook formula: the sums of squares about
+      // each evaluation's mean over the 5 evaluations, / (5 x 3).
+      double ss = 0.0;
+      for (int e = 0; e < 5; ++e) {
+        double mean = 0.0;
+        for (int k = 0; k < 4; ++k) mean += sc.runs[static_cast<std::size_t>(4 * e + k)].rebound / 4.0;
+        for (int k = 0; k < 4; ++k) ss += std::pow(sc.runs[static_cast<std::size_t>(4 * e + k)].rebound - mean, 2);
+      }
+      var_sum += ss / 15.0;
+      if (!worse && res.steps.size() > 1 && res.refused_trials == 0) {  // the trial as accepted: its se the pool's
+        EXPECT_NEAR(res.steps[1].cases[0].rebound_se, std::sqrt(ss / 15.0 / 4.0), 1e-12);
+      }
+    }
+    if (worse) {
+      EXPECT_EQ(refused, searches);
+      continue;
+    }
+    const double p = studentTail(kJointTrialRefuseZ, 15);
+    EXPECT_NEAR(p, 0.0319, 5e-4);
+    EXPECT_NEAR(static_cast<double>(refused) / searches, p, 4.0 * std::sqrt(p * (1.0 - p) / searches)) << refused;
+    EXPECT_NEAR(var_sum / searches, sigma * sigma, 4.0 * sigma * sigma * std::sqrt(2.0 / 15.0 / searches));
+  }
+}
+
+// The widened finite-difference step and its cap (items 3 and 5): one scripted case; the first
+// Jacobian's steps against the textbook: the start's 4 runs' se = s / 2 (s^2 their sum of squares
+// / 3), h = max(1, 3 se / target_er), each parameter's step h x its noise-free step (0.05 ms,
+// 0.05 Hz, 0.005) but at most a tenth of the parameter's value. At sd 0.4 % a run (se ~ 2 target
+// units) h ~ 6, within the cap; at sd 50 % (h ~ 750: the delay's step would be 37 ms) every step is
+// the cap, and every run's parameters are valid (> 0, the runs all made: no case out of range).
+TEST(Calibrate, JointNoisyDifferenceStepsAreWidenedByTheStandardErrorAndCapped) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  for (const double sigma : {0.004, 0.5}) {
+    Scripted sc(t.c0, sigma, 5);
+    CalibrateOptions o;
+    o.repeats = 4;
+    o.max_iterations = 1;
+    o.adjust_kp = false;
+    o.run = sc.run();
+    const JointCalibrationResult res = calibrateJoint({{"start", &t.c0, &kin}}, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    ASSERT_GE(sc.runs.size(), 16u);
+    double mean = 0.0, ss = 0.0;
+    for (int k = 0; k < 4; ++k) mean += sc.runs[static_cast<std::size_t>(k)].rebound / 4.0;
+    for (int k = 0; k < 4; ++k) ss += std::pow(sc.runs[static_cast<std::size_t>(k)].rebound - mean, 2);
+    const double se = std::sqrt(ss / 3.0 / 4.0);
+    EXPECT_NEAR(res.steps.front().cases[0].rebound_se, se, 1e-12 * se);
+    const double h = std::max(1.0, 3.0 * se / o.target_rebound_error);
+    const double value[3] = {sc.d0, sc.fp0, sc.z0}, unit[3] = {5e-5, 0.05, 0.005};
+    for (int p = 0; p < 3; ++p) {
+      const double expect = std::min(h * unit[p], 0.1 * value[p]);
+      if (sigma > 0.1) {
+        EXPECT_EQ(expect, 0.1 * value[p]) << p;  // capped
+      } else {
+        EXPECT_LT(h * unit[p], 0.1 * value[p]) << p;  // widened, within the cap
+      }
+      for (int k = 0; k < 4; ++k) {  // evaluation p + 1: parameter p moved forward by the step
+        const Scripted::Run& r = sc.runs[static_cast<std::size_t>(4 * (p + 1) + k)];
+        const double got[3] = {r.delay - sc.d0, r.fp - sc.fp0, r.zeta - sc.z0};
+        for (int q = 0; q < 3; ++q) EXPECT_NEAR(got[q], q == p ? expect : 0.0, 1e-12 * (1.0 + value[q])) << p << " " << q;
+        EXPECT_GT(r.delay, 0.0);
+        EXPECT_GT(r.fp, 0.0);
+        EXPECT_GT(r.zeta, 0.0);
+      }
+    }
+    EXPECT_GT(h, sigma > 0.1 ? 100.0 : 3.0);
+  }
+}
+
+// Identical repeats (item 4): a run function that ignores the seed (a dockhil-vrig without
+// --session-seeds) returns N bit-identical runs. On a configuration that records F/T noise (the
+// reference's 0.02 N) both searches stop on the first evaluation with an error naming the cause
+// and the fix; with the noise off (force and torque 0, no measured figure) identical repeats are
+// what the rig gives, and the searches run (no error, more than one evaluation).
+TEST(Calibrate, IdenticalRepeatsOnANoisyConfigurationAreAnError) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  config::RigConfig quiet0 = t.c0, quiet1 = t.c1;
+  for (config::RigConfig* c : {&quiet0, &quiet1}) {
+    c->plant.sensor.noise_force_N = 0.0;
+    c->plant.sensor.noise_torque_Nm = 0.0;
+  }
+  ASSERT_GT(t.c0.plant.sensor.noise_force_N, 0.0);
+  ASSERT_LE(t.c0.measured_force_noise_N, 0.0);
+  for (const bool noisy : {true, false}) {
+    std::size_t runs = 0;
+    CalibrateOptions o;
+    o.repeats = 3;
+    o.max_iterations = 2;
+    o.adjust_kp = false;
+    o.run = [&runs](const config::RigConfig& c, const model::StewartKinematics&) {
+      ++runs;
+      RunResult r;
+      r.metrics.ok = true;
+      r.metrics.rebound = 1.0 + 5.0 * (c.compensation.transport_delay_s - 0.004) + 0.01;  // whatever the seed
+      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+      r.metrics.wn_radps = 25.0;
+      r.metrics.wnc_radps = 25.1;
+      return r;
+    };
+    const config::RigConfig& a = noisy ? t.c0 : quiet0;
+    const config::RigConfig& b = noisy ? t.c1 : quiet1;
+    const CalibrationResult one = calibrate(a, kin, o);
+    if (noisy) {
+      EXPECT_NE(one.error.find("bit-identical"), std::string::npos) << one.error;
+      EXPECT_NE(one.error.find("--session-seeds"), std::string::npos) << one.error;
+      EXPECT_EQ(runs, 3u);
+    } else {
+      EXPECT_TRUE(one.error.empty()) << one.error;
+      EXPECT_GT(runs, 3u);
+    }
+    runs = 0;
+    const JointCalibrationResult joint = calibrateJoint({{"start", &a, &kin}, {"5e4", &b, &kin}}, o);
+    if (noisy) {
+      EXPECT_NE(joint.error.find("bit-identical"), std::string::npos) << joint.error;
+      EXPECT_NE(joint.error.find("--session-seeds"), std::string::npos) << joint.error;
+      EXPECT_EQ(runs, 6u);  // the first evaluation, both cases
+    } else {
+      EXPECT_TRUE(joint.error.empty()) << joint.error;
+      EXPECT_GT(runs, 6u);
+    }
+  }
+  // A recorded measured noise alone counts too; a single run never does.
+  config::RigConfig measured = quiet0;
+  measured.measured_force_noise_N = 0.5;
+  EXPECT_FALSE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, measured).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, quiet0).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0}, {1.0}, measured).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0 + 1e-15}, measured).empty());
 }
 
 }  // namespace

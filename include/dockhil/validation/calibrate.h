@@ -10,7 +10,10 @@
 ///     sqrt(kp), seed 002),
 /// until e_r and e_f are within their targets or the iterations run out. Every iteration is
 /// reported. On a noisy sensor an iteration is the mean of CalibrateOptions::repeats runs, and a
-/// term within its mean's standard error is not adjusted. It reads only the runs' metrics, never the plant's parameters. In process (the
+/// term within its mean's standard error is not adjusted; the search stops on that only once the
+/// runs' spread is pooled over kMinNoiseStopDof degrees of freedom, and stops with an error when
+/// an iteration's repeats are bit-identical on a configuration that records F/T noise
+/// (identicalRepeatsError). It reads only the runs' metrics, never the plant's parameters. In process (the
 /// plant model) or, through CalibrateOptions::run, each run over CAN against dockhil-vrig or the
 /// real rig and its spring device.
 
@@ -43,7 +46,8 @@ struct CalibrateOptions {
   /// (k = 0, 1, ... over all iterations, iteration i's repeats k = (i-1) N .. i N - 1) on
   /// sensor.seed + k, new noise every run as on a real rig (where the seed means nothing and the
   /// physical run is repeated); the search then stops when what remains to adjust is below the
-  /// standard error of the mean (CalibrationResult::noise_limited). The joint search
+  /// standard error of the mean (CalibrationResult::noise_limited), once the pooled spread has
+  /// kMinNoiseStopDof degrees of freedom. The joint search
   /// (calibrateJoint) likewise: every case's evaluation the mean of N runs, the search's k-th run
   /// (over all cases and evaluations, the Jacobian's too) on that case's sensor.seed + k.
   int repeats = 1;
@@ -70,6 +74,23 @@ inline constexpr double kCalibrationNoiseThresholdN = 0.05;
 /// measured force noise above kCalibrationNoiseThresholdN, else 1 (no figure recorded: 1).
 [[nodiscard]] int defaultCalibrationRepeats(const config::RigConfig& cfg);
 
+/// With repeats: the noise-limited stop ("what remains is below the standard error") fires only
+/// once the runs' spread is pooled over at least this many degrees of freedom (per case in the
+/// joint search). A standard deviation estimated on nu degrees of freedom scatters by about
+/// 1/sqrt(2 nu) of itself: 8 puts the standard error within +-25 % at 1 sigma (on the first
+/// evaluation's N - 1 = 3 it is +-41 %, and a stop decided on it is weak). Before that a term
+/// within its standard error is still held (not adjusted), and the search runs on, the pool
+/// growing; the targets-met stop does not wait.
+inline constexpr int kMinNoiseStopDof = 8;
+
+/// With repeats: the message of the error calibrate and calibrateJoint stop on when the N repeats
+/// of an evaluation came out bit-identical (every R and wnc/wn equal) although `cfg` records F/T
+/// noise (sensor.noise_force_N or noise_torque_Nm > 0, or a measured_force_noise_N > 0): the runs
+/// ignored their seed (over CAN: a dockhil-vrig without --session-seeds), so the pooled spread would
+/// be 0 and the standard error a precision the search does not have. Empty when that is not so.
+[[nodiscard]] std::string identicalRepeatsError(const std::vector<double>& run_rebound,
+                                                const std::vector<double>& run_wnc_over_wn, const config::RigConfig& cfg);
+
 /// One run of the search.
 struct CalibrationStep {
   int iteration = 0;
@@ -91,8 +112,9 @@ struct CalibrationStep {
 struct CalibrationResult {
   bool converged = false;
   /// With repeats: the search stopped because each target not met by the mean is within one
-  /// standard error of it (R - 1 and wnc/wn - 1 no larger than their standard errors): what
-  /// remains to adjust is below what the repeats resolve.
+  /// standard error of it (R - 1 and wnc/wn - 1 no larger than their standard errors), the spread
+  /// pooled over at least kMinNoiseStopDof degrees of freedom: what remains to adjust is below
+  /// what the repeats resolve.
   bool noise_limited = false;
   std::vector<CalibrationStep> steps;
   double transport_delay_s = 0.0, kp = 1.0;  ///< the best run's
@@ -121,18 +143,22 @@ struct JointStep {
   double lost_motion_transition = 0.0;  ///< the lost-motion stage's transition_s, s
   std::vector<CalibrationStep> cases;
   double worst = 0.0;  ///< max over the cases of max(e_r / target, e_f / target); 1e300 if a run failed
-  double cost = 0.0;   ///< sum over the cases of ((R - 1)/target_er)^2 + ((wnc/wn - 1)/target_ef)^2
+  double cost = 0.0;   ///< sum over the cases of ((R - 1)/target_er)^2 + ((wnc/wn - 1)/target_ef)^2 (of the means as measured)
 };
 
 struct JointCalibrationResult {
   bool converged = false;  ///< every case within both targets
   /// With repeats: the step written (best) misses each target, in every case, by no more than
-  /// that case's standard error: what remains is below what the repeats resolve. (The search
-  /// stops once the present step is so; it may also have ended on its iteration limit.)
+  /// that case's standard error, every case's spread pooled over at least kMinNoiseStopDof
+  /// degrees of freedom: what remains is below what the repeats resolve. (The search stops once
+  /// the present step is so; it may also have ended on its iteration limit.)
   bool noise_limited = false;
   std::vector<JointStep> steps;
   JointStep best;
   bool tuned_transition = false;   ///< the lost-motion transition was a parameter (options.tune_transition)
+  /// Trial steps refused (a case faulted there, or its cost exceeded the present step's plus the
+  /// allowance); with accepted steps (steps.size() - 1) the trials the search made.
+  int refused_trials = 0;
   int runs = 0;  ///< collision-rebound runs made (every evaluation, Jacobian ones too; none for a case out of range, a failed case's up to its failure)
   std::string error;
 };
@@ -142,6 +168,41 @@ struct JointCalibrationResult {
 /// residuals move ~2 target units per noise-free step (0.05 ms of delay: R by 0.002); 3 per se
 /// puts a column ~4 times above the noise of the difference of two means (sqrt(2) se).
 inline constexpr double kJointNoisyStepPerSe = 3.0;
+/// calibrateJoint with repeats: the widened finite-difference step of a parameter is capped at
+/// this fraction of the parameter's present value (never below its noise-free step). Over +-10 %
+/// the metrics are close to linear in each term (issue 9's table: S(s)'s frequency -10 % / +10 %
+/// moves R by -6.9 % / +5.9 %, the delay -0.5 / +0.5 ms (13 %) by +2.1 / -2.0 %), and a step of
+/// at most a tenth of a positive parameter keeps the backward difference positive (the delay, the
+/// frequency, the damping, kp and the transition must be > 0).
+inline constexpr double kJointMaxStepFraction = 0.1;
+
+/// calibrateJoint's finite-difference step of one parameter, in units of its noise-free step
+/// `scale`: `widened` (kJointNoisyStepPerSe x the largest residual standard error in target units,
+/// at least 1), capped at kJointMaxStepFraction |value| / scale, never below 1 (the noise-free
+/// step). Without repeats `widened` is 1 and so is the result.
+[[nodiscard]] double jointDifferenceStep(double widened, double value, double scale);
+
+/// calibrateJoint with repeats: a residual (in target units) moved towards 0 by its standard error,
+/// 0 within it: copysign(max(0, |e| - se), e).
+[[nodiscard]] double shrinkResidual(double e, double se);
+
+/// calibrateJoint with repeats: the one-sided level at which a trial truly no better than the
+/// present step is refused, z = 2 (2.3 % with known standard errors).
+inline constexpr double kJointTrialRefuseZ = 2.0;
+
+/// calibrateJoint with repeats: how much the trial's cost (the sum of its squared residuals as
+/// measured, not shrunk) may exceed the present step's before the trial is refused. Residuals
+/// `cur`, `trial` and their standard errors `se`, all in target units, one entry per residual
+/// (the standard errors the same for both: the noise does not depend on the parameters). With
+/// c = mu + e_c, t = mu + e_t (a trial truly no better: the same mu) and e ~ N(0, se^2)
+/// independent, t^2 - c^2 = (t - c)(t + c), where t - c ~ N(0, 2 se^2) is independent of t + c;
+/// given the sums, the cost difference is N(0, 2 sum (t + c)^2 se^2) exactly, whatever mu (0 at
+/// the optimum too). The allowance is kJointTrialRefuseZ times that standard deviation, so such a
+/// trial is refused with probability Phi(-z) (a Student t on the pool's degrees of freedom when
+/// se is the pooled estimate); a trial worse by a margin well above it is refused.
+[[nodiscard]] double jointTrialAllowance(const std::vector<double>& cur, const std::vector<double>& trial,
+                                         const std::vector<double>& se);
+
 /// calibrateJoint with repeats: the Levenberg-Marquardt damping's start and floor (without
 /// repeats 1e-2 and 1e-6). Measured at 0.5 N, 4 repeats, three cases, seeds 100/110/120: floor 1
 /// left the noise-free e_r at 0.133 % on average over the three cases, floor 0.3 at 0.141 %; the
@@ -162,22 +223,22 @@ inline constexpr double kJointNoisyLambdaMin = 1.0;
 /// With options.repeats N > 1 (a noisy sensor) each case's R and wnc/wn are the means of N runs
 /// with their standard errors (the runs' spread pooled per case over the search's evaluations,
 /// as the single-case search pools it), and
-///   - a residual is shrunk towards 0 by its standard error (|mean - 1| - se, 0 within it), so a
-///     term the repeats cannot tell from the noise is held, in the steps and in the cost the
-///     trials are compared on;
+///   - a residual is shrunk towards 0 by its standard error (shrinkResidual), so a term the
+///     repeats cannot tell from the noise is held in the LM steps;
 ///   - the finite-difference steps are widened to kJointNoisyStepPerSe times the largest
 ///     residual standard error (in target units; at least the noise-free steps), so that a
-///     column is a slope rather than the difference of two noises, and the Jacobian used is the
-///     mean of the iterations' estimates;
-///   - a trial is refused only when its cost exceeds the present step's by more than an
-///     allowance, twice the standard deviation the difference of two costs of *unshrunk*
-///     residuals would have (4 mu^2 s^2 + 2 s^4 per squared term). The costs compared are of shrunk
-///     residuals, whose spread near the optimum is about a third of that, so the allowance is
-///     wide: at 0.5 N every trial measured was taken (review, session 8), and the search is in
-///     effect a damped walk along the mean Jacobian's descent that ends on the stop below or
-///     on the iteration limit. The damping stays at or above kJointNoisyLambdaMin;
-///   - the search stops when every residual is within its target or its standard error (checked
-///     from the first evaluation on, when a case's pool has only N - 1 degrees of freedom).
+///     column is a slope rather than the difference of two noises, each capped at
+///     kJointMaxStepFraction of its parameter's value (jointDifferenceStep); the Jacobian used is
+///     the mean of the iterations' estimates;
+///   - a trial is refused only when its cost of residuals as measured (JointStep::cost, not
+///     shrunk) exceeds the present step's by more than jointTrialAllowance: a trial truly no
+///     better is refused at the one-sided level kJointTrialRefuseZ, one clearly worse is refused.
+///     The damping stays at or above kJointNoisyLambdaMin;
+///   - the search stops when every residual is within its target or its standard error, once
+///     every case's pool has kMinNoiseStopDof degrees of freedom (the first evaluation's N - 1
+///     alone do not stop it);
+///   - N bit-identical repeats of a case on a configuration that records F/T noise stop the
+///     search with identicalRepeatsError (JointCalibrationResult::error).
 /// With repeats 1 the search is the one without repeats, run for run.
 
 [[nodiscard]] JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
