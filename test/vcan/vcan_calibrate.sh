@@ -6,8 +6,9 @@
 # second path through the same physics: the plant model in this process, not emulated drives
 # behind six buses) to the printed digits (R to 2e-6, the rest to 2e-4 of their units); without
 # the restart the second session starts from where the first left the platform and its R is off
-# by ~3e-4. The same with --repeats 2 against dockhil-vrig --session-seeds. Then a rig that does
-# not answer is exit 4, naming the run.
+# by ~3e-4. The same with --repeats 2 against dockhil-vrig --session-seeds; without the flag the
+# repeats are bit-identical and calibrate stops with exit 4 naming it. Then a rig that does not
+# answer is exit 4, naming the run.
 # Usage: vcan_calibrate.sh DOCKHIL DOCKHIL_VRIG. Exit 77 (skipped) without vcan.
 set -u
 DOCKHIL=$1
@@ -70,6 +71,16 @@ for a, b in zip(can, loc):
 sys.exit(bad)
 PY
   bad "CAN repeats differ"; cat "$tmp/local_r.out" "$tmp/rig_r.out"; fi
+# The same against a rig without --session-seeds: every session on one noise, the two repeats
+# bit-identical although the configuration records F/T noise (0.02 N): a standard error of 0 would
+# be a precision the search does not have, so calibrate stops at the first iteration, exit 4,
+# naming the fix, and writes nothing.
+vcan_with_rig "$VRIG" "$tmp/rig_same.out" -- \
+  "$DOCKHIL" calibrate "${RARGS[@]}" --backend can --out "$tmp/can_same.yaml" >"$tmp/can_same.out" 2>&1
+rc=$?
+if [ "$rc" -eq 4 ] && grep -q "bit-identical" "$tmp/can_same.out" && grep -q -- "--session-seeds" "$tmp/can_same.out" &&
+  [ ! -e "$tmp/can_same.yaml" ]; then ok "identical repeats over CAN: exit 4 naming --session-seeds"; else
+  bad "identical repeats over CAN: exit $rc"; cat "$tmp/can_same.out"; fi
 out=$("$DOCKHIL" calibrate "${ARGS[@]}" --backend can --connect-timeout 1 --out "$tmp/x.yaml" 2>&1)
 rc=$?
 if [ "$rc" -eq 4 ] && grep -q "run 1: no lockstep acknowledgement" <<<"$out"; then ok "no rig: exit 4"; else
