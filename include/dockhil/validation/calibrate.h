@@ -198,8 +198,9 @@ inline constexpr double kJointTrialRefuseZ = 2.0;
 /// independent, t^2 - c^2 = (t - c)(t + c), where t - c ~ N(0, 2 se^2) is independent of t + c;
 /// given the sums, the cost difference is N(0, 2 sum (t + c)^2 se^2) exactly, whatever mu (0 at
 /// the optimum too). The allowance is kJointTrialRefuseZ times that standard deviation, so such a
-/// trial is refused with probability Phi(-z) (a Student t on the pool's degrees of freedom when
-/// se is the pooled estimate); a trial worse by a margin well above it is refused.
+/// trial is refused with probability Phi(-z) (with the pooled standard errors about a Student t
+/// tail on the pool's degrees of freedom, exactly so when one residual is noisy); a trial worse
+/// by a margin well above the allowance is refused.
 [[nodiscard]] double jointTrialAllowance(const std::vector<double>& cur, const std::vector<double>& trial,
                                          const std::vector<double>& se);
 
