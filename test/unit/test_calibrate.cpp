@@ -833,6 +833,46 @@ TEST(Calibrate, JointNoisyDifferenceStepsAreWidenedByTheStandardErrorAndCapped) 
   }
 }
 
+// The shrink inside the search (item 5): one case whose R is prescribed, 1 + b - 40 /s (delay -
+// delay0) with run deviations -a, +a, -a, +a (every evaluation's mean exact, the pooled standard
+// error a / sqrt(3) = 0.002 by hand: 2 target units), wnc = wn. The Jacobian is then exact:
+// dR per noise-free delay step -2 target units, 0 for S(s); the step widened to h = 3 se /
+// target = 6. The first LM step by hand (lambda 1: M = 2 A, A = 4 on the delay): with b = 0.0015
+// (1.5 units, within the se) the residual shrinks to 0 and the trial is the start itself (without
+// the shrink it would move the delay by 0.019 ms); with b = 0.004 it shrinks to 2 units and the
+// trial's delay is the start's + 0.5 noise-free steps (0.025 ms: R > 1, a longer delay).
+TEST(Calibrate, JointNoisyResidualsWithinTheirStandardErrorPullNothing) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  const double a = 0.002 * std::sqrt(3.0);
+  for (const double b : {0.0015, 0.004}) {
+    std::vector<std::pair<double, double>> seen;  // each run's delay and S(s) frequency
+    CalibrateOptions o;
+    o.repeats = 4;
+    o.max_iterations = 1;
+    o.adjust_kp = false;
+    const double d0 = t.c0.compensation.transport_delay_s;
+    o.run = [&, d0, b](const config::RigConfig& c, const model::StewartKinematics&) {
+      const std::uint64_t k = c.plant.sensor.seed - t.c0.plant.sensor.seed;
+      RunResult r;
+      r.metrics.ok = true;
+      r.metrics.rebound = 1.0 + b - 40.0 * (c.compensation.transport_delay_s - d0) + (k % 2 ? a : -a);
+      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+      r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
+      seen.emplace_back(c.compensation.transport_delay_s, c.compensation.platform.natural_frequency_hz);
+      return r;
+    };
+    const JointCalibrationResult res = calibrateJoint({{"start", &t.c0, &kin}}, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    ASSERT_GE(seen.size(), 20u);
+    EXPECT_NEAR(res.steps.front().cases[0].rebound_se, 0.002, 1e-12);
+    EXPECT_NEAR(seen[4].first - d0, 6.0 * 5e-5, 1e-12);  // the widened delay step (h = 6)
+    const double trial_delay = seen[16].first;           // the first trial's runs
+    EXPECT_NEAR(trial_delay - d0, b < 0.002 ? 0.0 : 0.5 * 5e-5, 1e-12) << b;
+    EXPECT_NEAR(seen[16].second, t.c0.compensation.platform.natural_frequency_hz, 1e-9);
+  }
+}
+
 // Identical repeats (item 4): a run function that ignores the seed (a dockhil-vrig without
 // --session-seeds) returns N bit-identical runs. On a configuration that records F/T noise (the
 // reference's 0.02 N) both searches stop on the first evaluation with an error naming the cause
