@@ -140,6 +140,10 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
     std::fprintf(stderr, "dockhil calibrate: %s\n", res.error.c_str());
     return 4;  // a hard error (the runs failed), not "targets not met"
   }
+  if (o.repeats > 1)
+    std::printf("  %d runs; trial steps: %zu accepted, %d refused (measured cost above the present step's by more than "
+                "%.0f standard deviations of the difference, or a case faulted)\n",
+                res.runs, res.steps.size() - 1, res.refused_trials, validation::kJointTrialRefuseZ);
   if (res.noise_limited)
     std::printf("  the step kept: every case's remaining error is below the standard error of its mean of %d runs; more "
                 "--repeats resolve smaller errors\n",
@@ -180,17 +184,23 @@ const char* calibrateUsage() {
          "                       iteration's e_r and e_f are those of the mean R and wnc over the\n"
          "                       N runs, reported with their standard errors, and the search stops\n"
          "                       when the targets are met by the mean or what remains to adjust is\n"
-         "                       below the standard error. In process each run has the next\n"
-         "                       sensor.seed (the search's k-th run sensor.seed + k); over CAN each\n"
-         "                       is a new session (the real rig repeats the physical run).\n"
+         "                       below the standard error (once the runs' spread is pooled over 8\n"
+         "                       degrees of freedom). Repeats that come out bit-identical on a\n"
+         "                       configuration that records F/T noise are an error (exit 4): over\n"
+         "                       CAN start dockhil-vrig with --session-seeds. In process each run\n"
+         "                       has the next sensor.seed (the search's k-th run sensor.seed + k);\n"
+         "                       over CAN each is a new session (the real rig repeats the\n"
+         "                       physical run).\n"
          "                       Default: 4 when the configuration records a noisy F/T sensor\n"
          "                       (compensation.measured_force_noise_N above 0.05 N, as identify\n"
          "                       writes it), else 1 (one run per iteration on sensor.seed).\n"
          "                       With --case: every case's evaluation (the Jacobian's too) the\n"
          "                       mean of N runs, the search's k-th run on its case's sensor.seed\n"
          "                       + k; a residual within its standard error is held, the\n"
-         "                       finite-difference steps widen with the noise, and the search\n"
-         "                       stops when every case's error is within its target or its\n"
+         "                       finite-difference steps widen with the noise (at most a tenth\n"
+         "                       of each parameter), a trial is refused when its cost exceeds the\n"
+         "                       present step's by more than 2 sd of the difference, and the\n"
+         "                       search stops when every case's error is within its target or its\n"
          "                       standard error (over CAN: dockhil-vrig --session-seeds).\n"
          "  --tune-transition    With --case: tune the lost-motion stage's transition too\n"
          "                       (compensation.lost_motion.transition_s), one value for all\n"
