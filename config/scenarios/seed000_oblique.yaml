@@ -1,31 +1,44 @@
 # Seed 000 ("Attitude Error and Contact Influencing Characteristic Analysis for a Composite
-# Docking Test Platform"), Table 1, oblique impact; masses and inertias of Table 2 (the active and
-# passive docking mechanisms); locking jaws closing at 0.01 m/s; Hertz contact with K from the two
-# materials (eq. 12-13) and Hunt-Crossley damping. Table 1's angles: psi about the docking axis
-# (z), theta about y, phi about x (fixed axes, rpy_rad = [phi, theta, psi]). docs/scenarios.md.
+# Docking Test Platform"), Table 1, oblique impact, in vertical docking (the seed's only simulated
+# case, §2 and §4.2): the active motion simulator fixed, the moving mass the passive motion
+# simulator with the passive docking mechanism (Table 2 rows 2-5); locking jaws closing at
+# 0.01 m/s; Hertz contact with K from the two materials (eq. 12-13) and Hunt-Crossley damping.
+# Table 1's angles: psi about the docking axis (z), theta about y, phi about x (fixed axes,
+# rpy_rad = [phi, theta, psi]). docs/scenarios.md.
 name: seed-000 three-jaw oblique impact
 source: "seed 000 Table 1 (Oblique Impact: X 40, Y 40, Z 50 mm, psi 5, theta 5, phi 5 deg), Table 2"
 rig: ../validation.yaml
 set:
   - compensation.mode=predict
-  # The order-3 predictor's jerk (the backward difference of the acceleration) turns the sensor's
-  # noise on these light bodies (2 kg, 0.198 kg m^2: 0.014 m/s^2 and 0.028 rad/s^2 per tick) into
-  # leg accelerations of 170 m/s^2 before any contact; order 2 keeps them below 40 (docs/scenarios.md).
+  # Order 2: chosen when the passive was the 2 kg mechanism alone, whose sensor noise the order-3
+  # predictor's jerk turned into leg accelerations of 170 m/s^2 before any contact; kept for the
+  # 66.7 kg body (docs/scenarios.md).
   - compensation.predictor_order=2
   - executive.safety.leg_accel_mps2=100.0
   - executive.safety.leg_jerk_mps3=1.0e6
 spacecraft:
-  # Table 2: active docking mechanism 12.9 kg (0.624, 0.827, 0.827 kg m^2), passive 2 kg
-  # (0.198, 0.198, 0.285 kg m^2). The passive simulator's parts (mandrel, end-effector, hanger)
-  # turn about the ball joint and are not one free body (their summed inertia fails the
-  # triangle inequality): left out. Ports 0.1 m from the centres of mass (dockhil's choice).
+  # Vertical docking (seed 000 §2: "the location of the active motion simulator was fixed"; §4.2:
+  # "the mass of the moving object is the equivalent mass of the passive motion simulator and the
+  # passive docking mechanism"). The model has no fixed body: the active (its docking mechanism,
+  # 12.9 kg in Table 2, on the fixed simulator) stands for the fixed simulator as a body heavy
+  # enough that its motion is negligible, 1e5 kg and 1e5 kg m^2: the relative mass
+  # 66.7 * 1e5 / (1e5 + 66.7) = 66.656 kg is 0.067 % below the passive's 66.7 kg, the relative
+  # rotational inertia 0.004-0.015 % below the passive's.
   active:
-    mass_kg: 12.9
-    inertia_kgm2: [[0.827, 0.0, 0.0], [0.0, 0.827, 0.0], [0.0, 0.0, 0.624]]
+    mass_kg: 1.0e5
+    inertia_kgm2: [[1.0e5, 0.0, 0.0], [0.0, 1.0e5, 0.0], [0.0, 0.0, 1.0e5]]
     port_in_body: {position_m: [0.0, 0.0, 0.1], rpy_rad: [0.0, 0.0, 0.0]}
+  # The equivalent body of Table 2's rows 2-5: passive docking mechanism 2 kg (0.198, 0.198,
+  # 0.285), mandrel balancing assembly 25 kg (2.25, 2.25, 5.635), end-effector 21.2 kg (1.96,
+  # 1.96, 4.79), rotating hanger 18.5 kg (0, 0, 3.95): 66.7 kg, Ix = Iy = 4.408, Iz = 14.66
+  # kg m^2 (each part's inertia as Table 2 gives it, summed: the table's axes taken as common,
+  # no parallel-axis terms, the paper gives no offsets). Iz > Ix + Iy: the hanger turns only about
+  # z, so this is an assembly's (a gimbal's) inertia, not one rigid body's (assembly_inertia).
+  # Ports 0.1 m from the centres of mass (dockhil's choice; the paper gives none).
   passive:
-    mass_kg: 2.0
-    inertia_kgm2: [[0.198, 0.0, 0.0], [0.0, 0.198, 0.0], [0.0, 0.0, 0.285]]
+    mass_kg: 66.7
+    inertia_kgm2: [[4.408, 0.0, 0.0], [0.0, 4.408, 0.0], [0.0, 0.0, 14.66]]
+    assembly_inertia: true
     port_in_body: {position_m: [0.0, 0.0, -0.1], rpy_rad: [0.0, 0.0, 0.0]}
 initial:
   P_in_A: {position_m: [0.04, 0.04, 0.05], rpy_rad: [0.0872664626, 0.0872664626, 0.0872664626]}
@@ -57,5 +70,7 @@ interference:
   mechanisms: true
 figures:
   - {quantity: captured, equals: true, source: "seed 000 §4.2: the docking is completed"}
-  - {quantity: peak_contact_force_N, near: 280.0, tolerance: 0.25, source: "seed 000 §4.2: maximum impacting force 280 N (oblique)"}
-  - {quantity: peak_contact_force_N, greater_than: seed000_frontal, source: "seed 000 §4.2: the oblique impact force is larger than the frontal one"}
+  # The maximum impacting force of the whole docking (the matching-surface impact included);
+  # the seed gives 280 N, the +-25 % around it is dockhil's.
+  - {quantity: peak_contact_force_whole_run_N, near: 280.0, tolerance: 0.25, tolerance_source: dockhil, source: "seed 000 §4.2: maximum impacting force 280 N (oblique)"}
+  - {quantity: peak_contact_force_whole_run_N, greater_than: seed000_frontal, source: "seed 000 §4.2: the oblique impact force is larger than the frontal one"}

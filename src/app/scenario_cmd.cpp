@@ -24,10 +24,11 @@ const char* kScenarioUsage =
     "              [--json FILE] [--no-series] [--plot DIR] [--backend inprocess|can|multibody]\n"
     "              [--connect-timeout S] [--step S].\n"
     "              Prints capture and its time, peak contact force and torque, buffer force, the\n"
-    "              final relative state and one PASS/FAIL line per published figure. Exit status\n"
-    "              0 every figure passed, 1 a figure failed, 2 usage/config (or only the --plot failed),\n"
-    "              4 a limit or rig fault. A comparison with a scenario not in this batch is NOT CHECKED:\n"
-    "              neither a pass nor a failure.\n"
+    "              final relative state and one PASS/FAIL line per figure (published, or dockhil's\n"
+    "              criterion). Exit status 0 every checked figure passed, 1 a figure failed (a value\n"
+    "              the run did not produce, e.g. a capture time without capture, fails), 2 usage/config\n"
+    "              (or only the --plot failed), 4 a limit or rig fault. A comparison with a scenario not\n"
+    "              in this batch is NOT CHECKED: neither a pass nor a failure (result PASS with a note).\n"
     "              --backend can: against `dockhil-vrig --scenario FILE` on the rig's vcan buses.\n"
     "              --backend multibody: the rig-less reference (no HIL): the two spacecraft and the\n"
     "              mechanisms' contact integrated together, as seed 000's ADAMS co-simulation; no\n"
@@ -120,8 +121,10 @@ void print(const validation::ScenarioResult& r) {
   } else {
     std::printf("  captured             no\n");
   }
-  std::printf("  peak contact force   %.1f N (lateral %.1f N, axial %.1f N)\n", q("peak_contact_force_N"),
-              q("peak_lateral_force_N"), q("peak_axial_force_N"));
+  std::printf("  peak contact force   %.1f N (lateral %.1f N, axial %.1f N)%s\n", q("peak_contact_force_N"),
+              q("peak_lateral_force_N"), q("peak_axial_force_N"), r.captured ? " up to capture" : "");
+  std::printf("  whole run            peak contact force %.1f N (before and after capture, until the stop)\n",
+              q("peak_contact_force_whole_run_N"));
   std::printf("  peak contact torque  %.1f N m about the active CoM, %.1f N m about the port\n", q("peak_contact_torque_Nm"),
               q("peak_torque_about_port_Nm"));
   std::printf("  peak buffer force    %.1f N (compression along the docking axis)\n", q("peak_buffer_force_N"));
@@ -148,7 +151,9 @@ void print(const validation::ScenarioResult& r) {
   for (const auto& f : r.figures) std::printf("  %s\n", f.text.c_str());
   const auto unjudged = std::count_if(r.figures.begin(), r.figures.end(), [](const auto& f) { return !f.judged; });
   std::printf("  result               %s", r.passed ? "PASS" : "FAIL");
-  if (unjudged > 0) std::printf(" (%ld figure%s NOT CHECKED: the partner scenario did not run)", static_cast<long>(unjudged), unjudged == 1 ? "" : "s");
+  if (unjudged > 0)
+    std::printf(" (%ld figure%s NOT CHECKED, neither a pass nor a failure: the partner scenario did not run)",
+                static_cast<long>(unjudged), unjudged == 1 ? "" : "s");
   std::printf("\n");
 }
 

@@ -149,9 +149,14 @@ model::BodyParams readBody(Reader r) {
   Eigen::SelfAdjointEigenSolver<Mat3> es(J);
   const Vec3 ev = es.eigenvalues();
   if (!(ev.minCoeff() > 0.0)) r.fail("inertia_kgm2", "expected a positive definite matrix (principal moments > 0)");
-  // A physical rigid body satisfies the triangle inequality on its principal moments.
-  if (ev[0] + ev[1] < ev[2] * (1.0 - 1e-12)) {
-    r.fail("inertia_kgm2", "principal moments violate the triangle inequality (I1 + I2 >= I3): not a rigid body");
+  // A physical rigid body satisfies the triangle inequality on its principal moments. An
+  // assembly's equivalent inertia (parts turning on joints, e.g. a gimbal whose hanger turns only
+  // about one axis) need not: `assembly_inertia: true` accepts any positive definite one.
+  const bool assembly = r.has("assembly_inertia") && r.boolean("assembly_inertia");
+  if (!assembly && ev[0] + ev[1] < ev[2] * (1.0 - 1e-12)) {
+    r.fail("inertia_kgm2",
+           "principal moments violate the triangle inequality (I1 + I2 >= I3): not a rigid body "
+           "(an assembly's equivalent inertia: assembly_inertia: true)");
   }
   b.port_in_body = r.pose("port_in_body");
   b.thrust_N = r.has("thrust_N") ? r.vec3("thrust_N") : Vec3::Zero();

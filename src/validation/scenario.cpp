@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "dockhil/config/contact_config.h"
+#include "dockhil/contact/geometric_contact.h"
 #include "dockhil/exec/executive.h"
 #include "dockhil/exec/loop_runner.h"
 #include "dockhil/sim/plant_rig.h"
@@ -40,7 +41,7 @@ const std::vector<std::string>& knownQuantities() {
       "peak_axial_force_N",          "peak_buffer_force_N",     "peak_contact_torque_Nm", "peak_torque_about_port_Nm",
       "peak_buffer_torque_Nm",       "final_offset_m",          "final_angle_deg",        "final_speed_mps",
       "final_rate_degps",            "peak_true_contact_force_N", "peak_force_after_capture_N",
-      "peak_torque_after_capture_Nm", "peak_true_latch_force_N"};
+      "peak_torque_after_capture_Nm", "peak_true_latch_force_N", "peak_contact_force_whole_run_N"};
   return q;
 }
 
@@ -77,6 +78,17 @@ Figure readFigure(Reader f) {
     ++kinds;
   }
   if (kinds != 1) f.fail("", "a figure needs exactly one of max, min, near (+ tolerance), greater_than, equals");
+  // Where the limit comes from (optional; published by default): dockhil's own criterion, or
+  // with near a published value and dockhil's tolerance around it.
+  if (f.has("criterion")) {
+    out.dockhil_criterion = f.choice("criterion", {"published", "dockhil"}) == "dockhil";
+    if (out.kind == Figure::Kind::kGreaterThan || out.kind == Figure::Kind::kTrue)
+      f.fail("criterion", "only a max, min or near figure has a limit whose source can be dockhil's");
+  }
+  if (f.has("tolerance_source")) {
+    if (out.kind != Figure::Kind::kNear) f.fail("tolerance_source", "only a near figure has a tolerance");
+    out.dockhil_tolerance = f.choice("tolerance_source", {"published", "dockhil"}) == "dockhil";
+  }
   f.finish();
   return out;
 }
@@ -164,6 +176,9 @@ class ScenarioSink final : public exec::TelemetrySink {
       ex_->requestStop(false);
       stop_requested_ = true;
     }
+    // The whole running phase, before and after capture (seed 000's maximum impacting force of
+    // the docking, the matching-surface impact included).
+    peak(kContactForceWholeRun, f.norm());
     // The figures cover the approach up to capture (the latch takes over then) or the whole run.
     if (!r_.captured || t <= r_.capture_time_s) {
       peak(kContactForce, f.norm());
@@ -288,12 +303,13 @@ class ScenarioSink final : public exec::TelemetrySink {
   // finish() names them in the result.
   enum Peak { kContactForce, kLateralForce, kAxialForce, kBufferForce, kContactTorque, kTorqueAboutPort,
               kBufferTorque, kTrueContactForce, kForceAfterCapture, kTorqueAfterCapture, kTrueLatchForce,
-              kStopForce, kStopTorque, kHomeForce, kTrueStopForce, kNumPeaks };
+              kStopForce, kStopTorque, kHomeForce, kTrueStopForce, kContactForceWholeRun, kNumPeaks };
   static constexpr const char* kPeakNames[kNumPeaks] = {
       "peak_contact_force_N",   "peak_lateral_force_N",      "peak_axial_force_N",    "peak_buffer_force_N",
       "peak_contact_torque_Nm", "peak_torque_about_port_Nm", "peak_buffer_torque_Nm", "peak_true_contact_force_N",
       "peak_force_after_capture_N", "peak_torque_after_capture_Nm", "peak_true_latch_force_N",
-      "peak_stop_force_N",      "peak_stop_torque_Nm",       "peak_home_force_N",     "peak_true_stop_force_N"};
+      "peak_stop_force_N",      "peak_stop_torque_Nm",       "peak_home_force_N",     "peak_true_stop_force_N",
+      "peak_contact_force_whole_run_N"};
   void peak(Peak i, double v) {
     peaks_[i] = peak_seen_[i] ? std::max(peaks_[i], v) : v;
     peak_seen_[i] = true;
@@ -324,6 +340,7 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
   auto doc = std::make_shared<const config::Document>(config::loadDocument(path));
   Reader root = Reader::root(doc);
   ScenarioSpec spec;
+  std::string initial_at;  // initial.P_in_A's file:line:col, for the start pose's contact check
   spec.file = path;
   spec.id = std::filesystem::path(path).stem().string();
   const std::string dir = std::filesystem::path(path).parent_path().string();
@@ -362,6 +379,7 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
   {
     Reader in = root.child("initial");
     cfg.scenario.initial_P_in_A = in.pose("P_in_A");
+    initial_at = in.locate("P_in_A");
     Reader tw = in.child("twist_in_A");
     cfg.scenario.initial_twist_in_A.linear_mps = tw.vec3("linear_mps");
     cfg.scenario.initial_twist_in_A.angular_radps = tw.vec3("angular_radps");
@@ -385,6 +403,28 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
     // Prescribed shape motions count from the start of the run, which follows the tare.
     for (auto* m : {&cfg.plant.geometric.active, &cfg.plant.geometric.passive}) {
       for (auto& s : m->shapes) s.motion.start_s += cfg.validation.tare_s;
+    }
+  }
+  // The mechanisms must start apart: a start pose in contact would load the sensor during the
+  // tare (and fault there, with no run to report). The same contact geometry as the plant's, at
+  // the initial relative pose, before any prescribed motion.
+  if (cfg.plant.contact_model == model::ContactModel::kGeometric) {
+    contact::GeometricContact gc(cfg.plant.geometric);
+    const contact::ContactState& st = gc.evaluate(0.0, cfg.scenario.initial_P_in_A, model::Twist{});
+    if (st.num_points > 0) {
+      const contact::ContactPoint* deepest = &st.points[0];
+      for (int i = 1; i < st.num_points; ++i)
+        if (st.points[static_cast<std::size_t>(i)].depth_m > deepest->depth_m) deepest = &st.points[static_cast<std::size_t>(i)];
+      const auto shape = [](const contact::MechanismSpec& m, int i) {
+        return m.name + "." + (i >= 0 && static_cast<std::size_t>(i) < m.shapes.size() ? m.shapes[static_cast<std::size_t>(i)].name : "?");
+      };
+      char depth[64];
+      std::snprintf(depth, sizeof depth, "%.3g mm", 1e3 * st.max_depth_m);
+      throw config::ConfigError(initial_at + ": the mechanisms are already in contact at the start pose: penetration " +
+                                depth + " (" + shape(cfg.plant.geometric.active, deepest->active_shape) + " on " +
+                                shape(cfg.plant.geometric.passive, deepest->passive_shape) + ", " +
+                                std::to_string(st.num_points) + " contact point" + (st.num_points == 1 ? "" : "s") +
+                                "); start them apart (the tare needs an unloaded sensor)");
     }
   }
   // Optional: the scenario's own interference check (the keys of executive.safety.interference,
@@ -434,6 +474,15 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
   if (root.has("figures")) {
     for (auto& f : root.sequenceOfMaps("figures")) {
       spec.figures.push_back(readFigure(f));
+      // A comparison's partner is another scenario of the batch, by id (its file name without
+      // extension): it must name a scenario file beside this one.
+      if (const Figure& g = spec.figures.back(); g.kind == Figure::Kind::kGreaterThan) {
+        if (g.other == spec.id) f.fail("greater_than", "compares the scenario with itself");
+        const std::filesystem::path beside = std::filesystem::path(dir) / (g.other + ".yaml");
+        if (!std::filesystem::exists(beside) && !std::filesystem::exists(std::filesystem::path(dir) / (g.other + ".yml")))
+          f.fail("greater_than", "'" + g.other + "' names no scenario file beside this one (" + beside.string() +
+                                     " does not exist; the partner is a scenario file's name without .yaml)");
+      }
       if ((spec.figures.back().quantity == "captured" || spec.figures.back().quantity == "capture_time_s") &&
           !spec.capture.enabled) {
         f.fail("quantity", "a capture figure needs the scenario's capture: section");
@@ -513,6 +562,21 @@ ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinemat
   return r;
 }
 
+namespace {
+
+// Why a run has no value of `quantity`: the run did not produce it (it failed what the quantity
+// needs, or its backend does not measure it). A figure without a value is a FAIL with this reason.
+std::string missingReason(const ScenarioResult& r, const std::string& quantity) {
+  const bool after_capture = quantity == "capture_time_s" || quantity == "peak_force_after_capture_N" ||
+                             quantity == "peak_torque_after_capture_Nm";
+  if (after_capture && !r.captured) return "not captured";
+  if (quantity.rfind("peak_true_", 0) == 0) return "no plant truth on the " + r.backend + " backend";
+  if (r.rig_fault) return "the run ended on a fault before producing it";
+  return "the run did not produce it";
+}
+
+}  // namespace
+
 void judgeFigures(std::vector<ScenarioResult>& results) {
   for (ScenarioResult& r : results) {
     bool all = !r.rig_fault;
@@ -521,47 +585,54 @@ void judgeFigures(std::vector<ScenarioResult>& results) {
       const auto it = r.quantities.find(f.quantity);
       o.available = it != r.quantities.end();
       o.measured = o.available ? it->second : 0.0;
+      o.judged = true;
+      o.reason = o.available ? std::string() : missingReason(r, f.quantity);
+      // Where the limit comes from: the seed's figure, or dockhil's own criterion.
+      const std::string label = f.dockhil_criterion ? "dockhil's criterion " : "published ";
       std::string published;
       switch (f.kind) {
         case Figure::Kind::kMax:
           o.passed = o.available && o.measured <= f.value;
-          published = "<= " + fmt(f.value);
+          published = label + "<= " + fmt(f.value);
           break;
         case Figure::Kind::kMin:
           o.passed = o.available && o.measured >= f.value;
-          published = ">= " + fmt(f.value);
+          published = label + ">= " + fmt(f.value);
           break;
         case Figure::Kind::kNear:
           o.passed = o.available && std::abs(o.measured / f.value - 1.0) <= f.tolerance;
-          published = fmt(f.value) + " +- " + fmt(100.0 * f.tolerance) + " %";
+          published = f.dockhil_tolerance && !f.dockhil_criterion
+                          ? label + fmt(f.value) + ", tolerance +- " + fmt(100.0 * f.tolerance) + " % (dockhil's)"
+                          : label + fmt(f.value) + " +- " + fmt(100.0 * f.tolerance) + " %";
           break;
         case Figure::Kind::kTrue:
           o.passed = o.available && o.measured == 1.0;
-          published = "yes";
+          published = label + "yes";
           break;
         case Figure::Kind::kGreaterThan: {
           const auto other = std::find_if(results.begin(), results.end(), [&](const ScenarioResult& x) { return x.id == f.other; });
           if (other == results.end()) {
-            o.judged = false;  // the figure's own value stays shown
-            published = "> " + f.other + " (not run in this batch)";
+            o.judged = false;  // the partner did not run: NOT CHECKED (the figure's own value stays shown)
+            published = label + "> " + f.other + " (not run in this batch)";
             break;
           }
           const auto q = other->quantities.find(f.quantity);
           if (q == other->quantities.end()) {
-            o.available = false;
-            published = "> " + f.other + " (no value there)";
+            published = label + "> " + f.other + " (no value there: " + missingReason(*other, f.quantity) + ")";
+            if (o.reason.empty()) o.reason = "no value in " + f.other;
+            o.passed = false;
             break;
           }
           o.passed = o.available && o.measured > q->second;
-          published = "> " + fmt(q->second) + " (" + f.other + ")";
+          published = label + "> " + fmt(q->second) + " (" + f.other + ")";
           break;
         }
       }
-      const std::string value = !o.available ? std::string("n/a")
+      const std::string value = !o.available ? "n/a (" + o.reason + ")"
                                 : f.kind == Figure::Kind::kTrue ? std::string(o.measured == 1.0 ? "yes" : "no")
                                                                 : fmt(o.measured);
-      o.text = f.quantity + ": published " + published + ", dockhil " + value + "  [" + f.source + "]  " +
-               (o.passed ? "PASS" : (o.available && o.judged ? "FAIL" : "NOT CHECKED"));
+      o.text = f.quantity + ": " + published + ", dockhil " + value + "  [" + f.source + "]  " +
+               (!o.judged ? "NOT CHECKED" : o.passed ? "PASS" : "FAIL");
       all = all && (o.passed || !o.judged);
     }
     r.passed = all;
@@ -576,6 +647,8 @@ nlohmann::json toJsonValue(const ScenarioResult& r, bool with_series) {
                        {"measured", o.available ? nlohmann::json(o.measured) : nlohmann::json()},
                        {"passed", o.passed},
                        {"judged", o.judged},
+                       {"limit_source", o.figure.dockhil_criterion ? "dockhil" : "published"},
+                       {"reason", o.reason},
                        {"line", o.text}});
   }
   nlohmann::json j = {{"scenario", r.id},       {"name", r.name},

@@ -30,6 +30,7 @@ std::array<double, 3> rpy(const model::Quat& q) {
 struct Peaks {
   double contact = 0, lateral = 0, axial = 0, buffer = 0, torque_com = 0, torque_port = 0;
   double after_force = 0, after_torque = 0, latch = 0;
+  double whole = 0;  ///< |F| over the whole run, before and after capture
   bool after_seen = false;
 };
 
@@ -104,6 +105,7 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
         period_peak_f = f;
         period_peak_t = tau_A;
       }
+      pk.whole = std::max(pk.whole, f.norm());
       const bool before_capture = !r.captured;
       if (before_capture) {
         pk.contact = std::max(pk.contact, f.norm());
@@ -138,6 +140,7 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
   auto& q = r.quantities;
   q["peak_contact_force_N"] = pk.contact;
   q["peak_true_contact_force_N"] = pk.contact;
+  q["peak_contact_force_whole_run_N"] = pk.whole;
   q["peak_lateral_force_N"] = pk.lateral;
   q["peak_axial_force_N"] = pk.axial;
   q["peak_buffer_force_N"] = pk.buffer;
@@ -193,8 +196,13 @@ ScenarioResult runScenarioMultibody(const ScenarioSpec& spec, const MultibodyOpt
   for (int k = 0; k < o.max_halvings; ++k) {
     ScenarioResult fine = runOnce(spec, o, 0.5 * h, record_series);
     if (!fine.failure.empty()) return fine;
-    const double pf = fine.quantities.at("peak_contact_force_N"), pc = coarse.quantities.at("peak_contact_force_N");
-    const double change = pf > 0.0 ? std::abs(pf - pc) / pf : (pc > 0.0 ? 1.0 : 0.0);
+    // Both peaks: to capture and over the whole run (seed 000's figures use the latter).
+    auto changeOf = [&](const char* key) {
+      const double pf = fine.quantities.at(key), pc = coarse.quantities.at(key);
+      return pf > 0.0 ? std::abs(pf - pc) / pf : (pc > 0.0 ? 1.0 : 0.0);
+    };
+    const double pc = coarse.quantities.at("peak_contact_force_N");
+    const double change = std::max(changeOf("peak_contact_force_N"), changeOf("peak_contact_force_whole_run_N"));
     fine.quantities["multibody_step_s"] = 0.5 * h;
     fine.quantities["multibody_coarse_step_s"] = h;
     fine.quantities["multibody_peak_change"] = change;

@@ -461,7 +461,7 @@ TEST(Scenario, TheMountedMechanismsInTheInterferenceCheckLeaveTheDockingRunAlone
 }
 
 // The tick that latches a fault sends no command, but its F/T sample was read: it belongs to the
-// run it ends. Seed 000 frontal stops on the leg velocity at the impact; the force measured on
+// run it ends. Seed 000 frontal stops on a leg limit at the impact; the force measured on
 // that tick is the impact's, and the plant's own contact force (the truth series, which the
 // executive never reads) is the reference: the sensor's sample on the fault tick is the true
 // force one period earlier (the reference sensor's 1 ms latency), within the sensor's noise.
@@ -471,7 +471,9 @@ TEST(Scenario, TheForceMeasuredOnTheFaultTickIsInTheRunsFigures) {
   const model::StewartGeometry g = resolveScenario(spec);
   const model::StewartKinematics kin(g);
   const ScenarioResult r = runScenario(spec, kin, true);
-  ASSERT_NE(r.failure.find("leg_velocity"), std::string::npos) << r.failure;
+  // The leg limit the impact trips (leg acceleration since the 66.7 kg passive; leg velocity before).
+  ASSERT_TRUE(r.rig_fault);
+  ASSERT_NE(r.failure.find("leg_"), std::string::npos) << r.failure;
   const auto& ser = r.series;
   const std::size_t n = ser.wrench.size();
   ASSERT_GE(n, 3u);

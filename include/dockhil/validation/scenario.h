@@ -50,6 +50,12 @@ struct Figure {
   double tolerance = 0.0;
   std::string other;         ///< kGreaterThan: the id of the scenario whose same quantity must be smaller
   std::string source;        ///< where the figure is published, e.g. "seed 001 §4: capture time < 1 s"
+  /// The limit is dockhil's own criterion, not a published figure (figure key `criterion:
+  /// dockhil`): printed "dockhil's criterion" instead of "published".
+  bool dockhil_criterion = false;
+  /// kNear: the tolerance is dockhil's, around a published value (figure key `tolerance_source:
+  /// dockhil`): printed "published 280, tolerance +- 25 % (dockhil's)".
+  bool dockhil_tolerance = false;
 };
 
 struct ScenarioSpec {
@@ -126,6 +132,8 @@ struct FigureOutcome {
   /// false when the figure could not be judged in this batch (a comparison whose partner scenario
   /// did not run): NOT CHECKED, neither a pass nor a failure, and it does not decide the result.
   bool judged = true;
+  /// Why there is no measured value (the run did not produce it, e.g. "not captured"): a FAIL.
+  std::string reason;
   std::string text;          ///< the plain line: figure, published value, dockhil's value, PASS/FAIL
 };
 

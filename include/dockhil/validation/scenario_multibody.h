@@ -9,7 +9,8 @@
 /// load acting on the bodies (the truth; there is no measurement).
 ///
 /// The contact sub-step is verified, not assumed: the run is repeated with the sub-step halved
-/// until the peak contact force changes by less than the tolerance (1 %); the result is the finer
+/// until the peak contact force (to capture, and over the whole run) changes by less than the
+/// tolerance (1 %); the result is the finer
 /// run's, with both sub-steps and the change among its quantities (multibody_step_s,
 /// multibody_coarse_step_s, multibody_peak_change).
 
