@@ -147,6 +147,30 @@ expect_not_checked() {
   fi
 }
 expect_not_checked
+# Whose limit a figure is: dockhil's own criterion and dockhil's tolerance print as such
+# (seed 000 on the rig-less reference, 0.2 s; exit 1: figures fail).
+expect 1 "final_angle_deg: dockhil's criterion <= 0.5, dockhil [0-9.]+  \[seed 000" -- \
+  scenario run config/scenarios/seed000_frontal.yaml --backend multibody --no-series
+expect 1 "peak_contact_force_whole_run_N: published 280, tolerance \+- 25 % \(dockhil's\), dockhil [0-9.]+  \[seed 000" -- \
+  scenario run config/scenarios/seed000_oblique.yaml --backend multibody --no-series
+# Copies of seed 001 condition 2 (its rig and mechanisms by absolute path) with a partner beside.
+src=$PWD/config/scenarios
+c2() { sed -e "s#^rig: rigs/#rig: $src/rigs/#" -e "s#file: mechanisms/#file: $src/mechanisms/#" "$src/seed001_condition2.yaml"; }
+c2 >"$tmp/c1.yaml"
+# NOT CHECKED (the partner c1 not run) is neither a pass nor a failure: exit 0, as the usage says.
+{ c2; echo '  - {quantity: peak_contact_force_N, greater_than: c1, source: "test"}'; } >"$tmp/c2.yaml"
+expect 0 "result +PASS \(1 figure NOT CHECKED, neither a pass nor a failure" -- scenario run "$tmp/c2.yaml" --no-series
+# A capture time the run did not produce (0.1 s: no capture) is a FAIL with its reason.
+c2 | sed 's/^duration_s: .*/duration_s: 0.1/' >"$tmp/c3.yaml"
+expect 1 "capture_time_s: published <= 1, dockhil n/a \(not captured\)  \[.*FAIL" -- scenario run "$tmp/c3.yaml" --no-series
+# A partner that names no scenario file beside the file: refused at load (file:line:col, key).
+{ c2; echo '  - {quantity: peak_contact_force_N, greater_than: c9, source: "test"}'; } >"$tmp/c4.yaml"
+expect 2 "c4.yaml:[0-9]+:[0-9]+: figures\[[0-9]+\]\.greater_than: 'c9' names no scenario file beside this one" -- \
+  scenario run "$tmp/c4.yaml"
+# A start pose with the mechanisms in contact: refused at load, naming initial.P_in_A.
+c2 | sed 's/P_in_A: {position_m: \[0.0, 0.0, [0-9.]*\]/P_in_A: {position_m: [0.0, 0.0, 0.03]/' >"$tmp/c5.yaml"
+expect 2 "c5.yaml:[0-9]+:[0-9]+: initial\.P_in_A: the mechanisms are already in contact at the start pose: penetration [0-9.]+ mm" -- \
+  scenario run "$tmp/c5.yaml"
 expect 2 "--plot needs the series" -- scenario run config/scenarios/seed001_condition1.yaml --plot /tmp --no-series
 echo "cli_errors: $passes passed, $fails failed"
 [ "$fails" -eq 0 ]

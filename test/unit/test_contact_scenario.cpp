@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dockhil/validation/scenario.h"
+#include "dockhil/validation/scenario_multibody.h"
 #include "dockhil/validation/validation_run.h"
 
 namespace dockhil::validation {
@@ -771,6 +772,188 @@ TEST(Scenario, Seed001RunsSeparateTheProbeFromTheDrogueBeforeTheReturnHome) {
     std::printf("condition %d: stop %.3f s, min gap %.4f m from the centring, gap at home %.4f m, peak |F| %.3f N\n", c,
                 s.stop_t_s.back() - s.stop_t_s.front(), min_gap, s.stop_gap_m[home_begin], peak_measured);
   }
+}
+
+// Seed 000 in vertical docking (seed 000 §2, §4.2): the moving body is the equivalent of Table 2's
+// rows 2-5 and the active is fixed. The reference is the table itself, typed here by hand.
+TEST(Scenario, Seed000FilesAreTheVerticalDockingBodiesOfTable2) {
+  struct Part {
+    double m, ix, iy, iz;
+  };
+  const Part table2[] = {{2.0, 0.198, 0.198, 0.285},     // passive docking mechanism
+                         {25.0, 2.25, 2.25, 5.635},      // mandrel balancing assembly
+                         {21.2, 1.96, 1.96, 4.79},       // end-effector
+                         {18.5, 0.0, 0.0, 3.95}};        // rotating hanger
+  Part sum{0, 0, 0, 0};
+  for (const Part& p : table2) {
+    sum.m += p.m;
+    sum.ix += p.ix;
+    sum.iy += p.iy;
+    sum.iz += p.iz;
+  }
+  for (const char* name : {"seed000_frontal", "seed000_oblique"}) {
+    const ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    const auto& P = spec.cfg.passive;
+    const auto& A = spec.cfg.active;
+    EXPECT_NEAR(P.mass_kg, sum.m, 1e-12) << name;  // 66.7 kg
+    EXPECT_NEAR(P.inertia_kgm2(0, 0), sum.ix, 1e-12) << name;
+    EXPECT_NEAR(P.inertia_kgm2(1, 1), sum.iy, 1e-12) << name;
+    EXPECT_NEAR(P.inertia_kgm2(2, 2), sum.iz, 1e-12) << name;  // 14.66: beyond Ix + Iy, an assembly's
+    EXPECT_GT(P.inertia_kgm2(2, 2), P.inertia_kgm2(0, 0) + P.inertia_kgm2(1, 1)) << name;
+    // The fixed active: its motion negligible, the relative mass within 0.1 % of the passive's.
+    const double mu = A.mass_kg * P.mass_kg / (A.mass_kg + P.mass_kg);
+    EXPECT_LT(std::abs(mu / P.mass_kg - 1.0), 1e-3) << name;
+    EXPECT_LT(P.inertia_kgm2(2, 2) / A.inertia_kgm2.diagonal().minCoeff(), 1e-3) << name;
+  }
+}
+
+// spacecraft.*.assembly_inertia: an assembly's positive definite inertia beyond the rigid-body
+// triangle inequality is accepted only with the key, and used as given.
+TEST(Scenario, AnAssemblysInertiaNeedsItsKey) {
+  std::string text = seed002Scenario();
+  const std::string rigid = "passive: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]],";
+  ASSERT_NE(text.find(rigid), std::string::npos);
+  text.replace(text.find(rigid), rigid.size(), "passive: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 95]],");
+  std::string msg = expectConfigError(write("asm1.yaml", text));
+  EXPECT_TRUE(std::regex_search(msg, std::regex("asm1\\.yaml:[0-9]+:[0-9]+: spacecraft\\.passive\\.inertia_kgm2"))) << msg;
+  EXPECT_NE(msg.find("triangle inequality"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("assembly_inertia: true"), std::string::npos) << msg;
+  text.replace(text.find("[0, 0, 95]],"), 12, "[0, 0, 95]], assembly_inertia: true,");
+  const ScenarioSpec spec = loadScenario(write("asm2.yaml", text));
+  EXPECT_EQ(spec.cfg.passive.inertia_kgm2(2, 2), 95.0);
+  // Not positive definite stays refused with the key.
+  text.replace(text.find("[0, 0, 95]]"), 11, "[0, 0, -1]]");
+  msg = expectConfigError(write("asm3.yaml", text));
+  EXPECT_NE(msg.find("positive definite"), std::string::npos) << msg;
+}
+
+// peak_contact_force_whole_run_N: the whole run's peak, before and after capture. The reference
+// is the run's own series (the rig-less reference records, per period, the sub-steps' largest
+// load): its largest |F| over the whole run, and over the ticks up to and after capture.
+TEST(Scenario, TheWholeRunsPeakIncludesTheImpactAfterCapture) {
+  const ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_frontal.yaml");
+  const ScenarioResult r = runScenarioMultibody(spec, {}, true);
+  ASSERT_TRUE(r.failure.empty()) << r.failure;
+  ASSERT_TRUE(r.captured);
+  const auto& ser = r.series;
+  double whole = 0.0, before = 0.0, after = 0.0;
+  for (std::size_t i = 0; i < ser.t_s.size(); ++i) {
+    const auto& w = ser.wrench[i];
+    const double f = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    whole = std::max(whole, f);
+    // The periods wholly before and wholly after the capture (the one that holds it is in neither).
+    if (ser.t_s[i] < r.capture_time_s) before = std::max(before, f);
+    if (ser.t_s[i] - 1e-3 > r.capture_time_s) after = std::max(after, f);
+  }
+  const auto& q = r.quantities;
+  EXPECT_DOUBLE_EQ(q.at("peak_contact_force_whole_run_N"), whole);
+  EXPECT_DOUBLE_EQ(q.at("peak_contact_force_whole_run_N"),
+                   std::max(q.at("peak_contact_force_N"), q.at("peak_force_after_capture_N")));
+  EXPECT_NEAR(q.at("peak_force_after_capture_N"), after, 1e-9 * after);
+  EXPECT_LE(before, q.at("peak_contact_force_N") * (1.0 + 1e-12));
+  // The matching-surface impact after capture is the docking's largest: the approach's peak misses it.
+  EXPECT_GT(after, 1.2 * before);
+  EXPECT_DOUBLE_EQ(q.at("peak_contact_force_whole_run_N"), after);
+  // The same quantity through the executive (in process, seed 001 condition 2: captured, then
+  // the latch's hold): the largest measured |F| of every running tick.
+  ScenarioSpec s1 = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed001_condition2.yaml");
+  const model::StewartGeometry g = resolveScenario(s1);
+  const model::StewartKinematics kin(g);
+  const ScenarioResult h = runScenario(s1, kin, true);
+  ASSERT_TRUE(h.captured) << h.failure;
+  double largest = 0.0, to_capture = 0.0;
+  for (std::size_t i = 0; i < h.series.t_s.size(); ++i) {
+    const auto& w = h.series.wrench[i];
+    const double f = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    largest = std::max(largest, f);
+    if (h.series.t_s[i] <= h.capture_time_s) to_capture = std::max(to_capture, f);
+  }
+  EXPECT_DOUBLE_EQ(h.quantities.at("peak_contact_force_whole_run_N"), largest);
+  EXPECT_DOUBLE_EQ(h.quantities.at("peak_contact_force_N"), to_capture);
+  EXPECT_GT(largest, to_capture);  // the latch's hold after capture
+}
+
+// A figure's limit that is dockhil's own prints as such; a value the run did not produce fails
+// with its reason; only a partner that did not run is NOT CHECKED.
+TEST(Scenario, FigureLinesSayWhoseLimitItIsAndWhyAValueIsMissing) {
+  ScenarioResult r;
+  r.id = "run";
+  r.backend = "can";
+  r.quantities["final_angle_deg"] = 0.3;
+  r.quantities["peak_contact_force_whole_run_N"] = 290.0;
+  r.quantities["captured"] = 0.0;
+  Figure angle{"final_angle_deg", Figure::Kind::kMax, 0.5, 0.0, "", "seed"};
+  angle.dockhil_criterion = true;
+  Figure force{"peak_contact_force_whole_run_N", Figure::Kind::kNear, 280.0, 0.25, "", "seed"};
+  force.dockhil_tolerance = true;
+  Figure published{"peak_contact_force_whole_run_N", Figure::Kind::kMax, 300.0, 0.0, "", "seed"};
+  Figure time{"capture_time_s", Figure::Kind::kMax, 1.0, 0.0, "", "seed"};
+  Figure truth{"peak_true_contact_force_N", Figure::Kind::kMax, 1e3, 0.0, "", "seed"};
+  for (const Figure& f : {angle, force, published, time, truth}) {
+    FigureOutcome o;
+    o.figure = f;
+    r.figures.push_back(o);
+  }
+  std::vector<ScenarioResult> rs{r};
+  judgeFigures(rs);
+  const auto& f = rs[0].figures;
+  EXPECT_EQ(f[0].text, "final_angle_deg: dockhil's criterion <= 0.5, dockhil 0.3  [seed]  PASS");
+  EXPECT_EQ(f[1].text, "peak_contact_force_whole_run_N: published 280, tolerance +- 25 % (dockhil's), dockhil 290  [seed]  PASS");
+  EXPECT_EQ(f[2].text, "peak_contact_force_whole_run_N: published <= 300, dockhil 290  [seed]  PASS");
+  EXPECT_EQ(f[3].text, "capture_time_s: published <= 1, dockhil n/a (not captured)  [seed]  FAIL");
+  EXPECT_TRUE(f[3].judged);
+  EXPECT_EQ(f[3].reason, "not captured");
+  EXPECT_NE(f[4].text.find("n/a (no plant truth on the can backend)"), std::string::npos) << f[4].text;
+  EXPECT_NE(f[4].text.find("FAIL"), std::string::npos) << f[4].text;
+  EXPECT_FALSE(rs[0].passed);
+  const auto j = toJsonValue(rs[0], false);
+  EXPECT_EQ(j["figures"][0]["limit_source"], "dockhil");
+  EXPECT_EQ(j["figures"][2]["limit_source"], "published");
+  EXPECT_EQ(j["figures"][3]["reason"], "not captured");
+  // From a file: the keys, and their misuse refused with file:line:col and the key.
+  const ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_oblique.yaml");
+  ASSERT_GE(spec.figures.size(), 2u);
+  EXPECT_TRUE(spec.figures[1].dockhil_tolerance);
+  EXPECT_FALSE(spec.figures[1].dockhil_criterion);
+  const ScenarioSpec frontal = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_frontal.yaml");
+  EXPECT_TRUE(frontal.figures[1].dockhil_criterion);
+  std::string msg = expectConfigError(write(
+      "crit1.yaml", seed002Scenario("", "figures:\n  - {quantity: peak_contact_force_N, max: 1.0, tolerance_source: dockhil, source: x}\n")));
+  EXPECT_TRUE(std::regex_search(msg, std::regex("crit1\\.yaml:[0-9]+:[0-9]+: figures.*tolerance_source: only a near figure"))) << msg;
+  msg = expectConfigError(write(
+      "crit2.yaml", seed002Scenario("", "figures:\n  - {quantity: peak_contact_force_N, max: 1.0, criterion: mine, source: x}\n")));
+  EXPECT_NE(msg.find("criterion"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("dockhil"), std::string::npos) << msg;
+}
+
+// A comparison partner is another scenario file beside this one: a name that is none is refused
+// at load (a mistyped id would otherwise never be checked).
+TEST(Scenario, AComparisonPartnerMustNameAScenarioFileBesideIt) {
+  const std::string fig = "figures:\n  - {quantity: peak_contact_force_N, greater_than: partner_b, source: x}\n";
+  std::string msg = expectConfigError(write("partner_a.yaml", seed002Scenario("", fig)));
+  EXPECT_TRUE(std::regex_search(msg, std::regex("partner_a\\.yaml:[0-9]+:[0-9]+: figures.*greater_than: 'partner_b' names no scenario file beside this one"))) << msg;
+  write("partner_b.yaml", seed002Scenario());
+  const ScenarioSpec ok = loadScenario(write("partner_a.yaml", seed002Scenario("", fig)));
+  ASSERT_EQ(ok.figures.size(), 1u);
+  EXPECT_EQ(ok.figures[0].other, "partner_b");
+  msg = expectConfigError(write("partner_c.yaml", seed002Scenario("", "figures:\n  - {quantity: peak_contact_force_N, greater_than: partner_c, source: x}\n")));
+  EXPECT_NE(msg.find("compares the scenario with itself"), std::string::npos) << msg;
+}
+
+// A start pose with the mechanisms in contact is refused at load, naming initial.P_in_A and the
+// penetration. By hand: the 50 mm ball touches the face at P z = 0, so P at z = -2.5 mm presses
+// it 2.5 mm in; at z = +0.1 mm it is 0.1 mm clear and loads.
+TEST(Scenario, AStartPoseInContactIsRefused) {
+  std::string text = seed002Scenario();
+  const std::string at = "P_in_A: {position_m: [0.0, 0.0, 0.005]}";
+  ASSERT_NE(text.find(at), std::string::npos);
+  text.replace(text.find(at), at.size(), "P_in_A: {position_m: [0.0, 0.0, -0.0025]}");
+  const std::string msg = expectConfigError(write("start1.yaml", text));
+  EXPECT_TRUE(std::regex_search(msg, std::regex("start1\\.yaml:[0-9]+:[0-9]+: initial\\.P_in_A: the mechanisms are already in contact"))) << msg;
+  EXPECT_NE(msg.find("penetration 2.5 mm"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("face.plane on ball.ball"), std::string::npos) << msg;
+  text.replace(text.find("[0.0, 0.0, -0.0025]"), 19, "[0.0, 0.0, 0.0001]");
+  EXPECT_NO_THROW((void)loadScenario(write("start2.yaml", text)));
 }
 
 }  // namespace

@@ -4,9 +4,8 @@
 # same peak contact force, torques and buffer force (1e-9 relative: the same plant, contact and
 # drive model on both rigs, lockstep), and the same end: seed 001 conditions 1 and 2 end in done
 # after the executive's separating stop (brake, centring, separation along the drogue's axis,
-# return home; the same peak force in the stop), seed 000 frontal on the same fault (a leg's
-# velocity at the jaws' first contact, whose prescribed motion both rigs time from the F/T
-# stream's start); the interference check's smallest clearance alike. docs/scenarios.md.
+# return home; the same peak force in the stop), seed 000 frontal on the same fault (a leg limit
+# at the jaws' first contact, whose prescribed motion both rigs time from the F/T stream's start); the interference check's smallest clearance alike. docs/scenarios.md.
 # Usage: vcan_scenarios.sh DOCKHIL DOCKHIL_VRIG. Exit 77 (skipped) without vcan.
 # DOCKHIL_VCAN_SCENARIOS="id ..." runs other files of config/scenarios ("all": every seed file;
 # the CI runs the three below, ~1 min in the guest).
@@ -49,7 +48,7 @@ if can["captured"] != loc["captured"]:
     print("captured", can["captured"], loc["captured"]); bad = 1
 if loc["captured"] and (can.get("capture_time_s") is None or abs(can["capture_time_s"] - loc["capture_time_s"]) > 1e-9):
     print("capture time", can.get("capture_time_s"), loc.get("capture_time_s")); bad = 1
-for k in ("peak_contact_force_N", "peak_lateral_force_N", "peak_axial_force_N", "peak_buffer_force_N",
+for k in ("peak_contact_force_N", "peak_contact_force_whole_run_N", "peak_lateral_force_N", "peak_axial_force_N", "peak_buffer_force_N",
           "peak_contact_torque_Nm", "peak_torque_about_port_Nm", "peak_buffer_torque_Nm", "min_clearance_m"):
     if k == "min_clearance_m" and not has_check:
         continue
@@ -69,7 +68,7 @@ if loc["scenario"].startswith("seed001"):
         if a is None or b is None or abs(a - b) > 1e-9 * max(abs(b), 1.0):
             print(f"{k}: can {a!r} vs in process {b!r}"); bad = 1
 else:
-    cause = lambda r: re.match(r"[a-z_]+(: leg \d+ at [0-9.]+)?", r["failure"]).group(0)
+    cause = lambda r: re.match(r"[a-z_]+(: leg \d+ at -?[0-9.]+)?", r["failure"]).group(0)
     if not (can["rig_fault"] or can["failure"]) or cause(can) != cause(loc):
         print("faults:", can["failure"], "/", loc["failure"]); bad = 1
 sys.exit(bad)
