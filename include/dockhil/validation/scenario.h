@@ -70,7 +70,9 @@ struct ScenarioSpec {
 };
 
 /// Loads a scenario file; `overrides` (`key=value`, the rig's keys) follow the file's `set:`.
-/// ConfigError names the file, line and key.
+/// ConfigError names the file, line and key; refused too: a `greater_than:` partner that names
+/// no scenario file beside this one, and a start pose (initial.P_in_A) with the mechanisms
+/// already in contact (the contact geometry evaluated there).
 [[nodiscard]] ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// Loads the platform and fixes the mounting: with platform_home_P_in_A, A_in_base puts the top
@@ -161,7 +163,9 @@ struct ScenarioResult {
 [[nodiscard]] ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinematics& kinematics,
                                          rig::RigInterface& rig, bool record_series, const model::Plant* truth = nullptr);
 
-/// Compares the figures (kGreaterThan against the other results of the same batch by id).
+/// Compares the figures (kGreaterThan against the other results of the same batch by id). A
+/// quantity the run did not produce fails, with its reason (FigureOutcome::reason, e.g. "not
+/// captured"); only a comparison whose partner is not in the batch is not judged (NOT CHECKED).
 void judgeFigures(std::vector<ScenarioResult>& results);
 
 /// JSON of a result (quantities, figures, fault and, when asked, the series).
