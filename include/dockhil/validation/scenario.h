@@ -50,6 +50,12 @@ struct Figure {
   double tolerance = 0.0;
   std::string other;         ///< kGreaterThan: the id of the scenario whose same quantity must be smaller
   std::string source;        ///< where the figure is published, e.g. "seed 001 §4: capture time < 1 s"
+  /// The limit is dockhil's own criterion, not a published figure (figure key `criterion:
+  /// dockhil`): printed "dockhil's criterion" instead of "published".
+  bool dockhil_criterion = false;
+  /// kNear: the tolerance is dockhil's, around a published value (figure key `tolerance_source:
+  /// dockhil`): printed "published 280, tolerance +- 25 % (dockhil's)".
+  bool dockhil_tolerance = false;
 };
 
 struct ScenarioSpec {
@@ -64,7 +70,9 @@ struct ScenarioSpec {
 };
 
 /// Loads a scenario file; `overrides` (`key=value`, the rig's keys) follow the file's `set:`.
-/// ConfigError names the file, line and key.
+/// ConfigError names the file, line and key; refused too: a `greater_than:` partner that names
+/// no scenario file beside this one, and a start pose (initial.P_in_A) with the mechanisms
+/// already in contact (the contact geometry evaluated there).
 [[nodiscard]] ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// Loads the platform and fixes the mounting: with platform_home_P_in_A, A_in_base puts the top
@@ -126,6 +134,8 @@ struct FigureOutcome {
   /// false when the figure could not be judged in this batch (a comparison whose partner scenario
   /// did not run): NOT CHECKED, neither a pass nor a failure, and it does not decide the result.
   bool judged = true;
+  /// Why there is no measured value (the run did not produce it, e.g. "not captured"): a FAIL.
+  std::string reason;
   std::string text;          ///< the plain line: figure, published value, dockhil's value, PASS/FAIL
 };
 
@@ -153,7 +163,9 @@ struct ScenarioResult {
 [[nodiscard]] ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinematics& kinematics,
                                          rig::RigInterface& rig, bool record_series, const model::Plant* truth = nullptr);
 
-/// Compares the figures (kGreaterThan against the other results of the same batch by id).
+/// Compares the figures (kGreaterThan against the other results of the same batch by id). A
+/// quantity the run did not produce fails, with its reason (FigureOutcome::reason, e.g. "not
+/// captured"); only a comparison whose partner is not in the batch is not judged (NOT CHECKED).
 void judgeFigures(std::vector<ScenarioResult>& results);
 
 /// JSON of a result (quantities, figures, fault and, when asked, the series).
