@@ -66,9 +66,13 @@ CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinema
   return s;
 }
 
-/// The configuration records F/T noise: the plant's (sensor.noise_*) or what identify measured.
-bool recordsNoise(const config::RigConfig& cfg) {
-  return cfg.plant.sensor.noise_force_N > 0.0 || cfg.plant.sensor.noise_torque_Nm > 0.0 || cfg.measured_force_noise_N > 0.0;
+/// The runs should differ from seed to seed: the plant model's F/T noise (sensor.noise_*) is on,
+/// or, on a rig (over CAN, the real one), identify measured noise there. In process the plant's
+/// noise is only sensor.noise_*: a file's measured_force_noise_N with the plant's noise set to 0
+/// (a noise-free calibration of a noisy identification) gives identical runs rightly.
+bool recordsNoise(const config::RigConfig& cfg, bool in_process) {
+  return cfg.plant.sensor.noise_force_N > 0.0 || cfg.plant.sensor.noise_torque_Nm > 0.0 ||
+         (!in_process && cfg.measured_force_noise_N > 0.0);
 }
 
 double score(const CalibrationStep& s, const CalibrateOptions& o) {
@@ -79,16 +83,17 @@ double score(const CalibrationStep& s, const CalibrateOptions& o) {
 }  // namespace
 
 std::string identicalRepeatsError(const std::vector<double>& run_rebound, const std::vector<double>& run_wnc_over_wn,
-                                  const config::RigConfig& cfg) {
-  if (run_rebound.size() < 2 || !recordsNoise(cfg)) return {};
+                                  const config::RigConfig& cfg, bool in_process) {
+  if (run_rebound.size() < 2 || run_wnc_over_wn.size() != run_rebound.size() || !recordsNoise(cfg, in_process)) return {};
   for (std::size_t k = 1; k < run_rebound.size(); ++k)
     if (run_rebound[k] != run_rebound[0] || run_wnc_over_wn[k] != run_wnc_over_wn[0]) return {};
-  char buf[640];
+  char buf[768];
   std::snprintf(buf, sizeof buf,
                 "the %zu repeats of an evaluation came out bit-identical (R %.9f, wnc/wn %.9f in every run) although the "
                 "configuration records F/T noise (sensor.noise_force_N %g N, sensor.noise_torque_Nm %g N m, "
                 "compensation.measured_force_noise_N %g N): the runs ignore their seed, so the pooled spread and the "
-                "standard errors would be 0, a precision the search does not have. Over CAN start the rig with "
+                "standard errors would be 0, a precision the search does not have (or the noise is far below the sensor's "
+                "quantum, sensor.quantum_force_N, and never reaches the metrics). Over CAN start the rig with "
                 "`dockhil-vrig --session-seeds` (each session on the next sensor.seed; a real rig repeats the physical "
                 "run), or calibrate with --repeats 1",
                 run_rebound.size(), run_rebound[0], run_wnc_over_wn[0], cfg.plant.sensor.noise_force_N,
@@ -139,7 +144,7 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
     CalibrationStep s = runOnce(cfg, kin, it, static_cast<std::uint64_t>(it - 1) * static_cast<std::uint64_t>(std::max(1, o.repeats)),
                                 delay, kp, o);
     if (s.ok && s.repeats > 1) {
-      if (std::string e = identicalRepeatsError(s.run_rebound, s.run_wnc_over_wn, cfg); !e.empty()) {
+      if (std::string e = identicalRepeatsError(s.run_rebound, s.run_wnc_over_wn, cfg, !o.run); !e.empty()) {
         consider(s);
         res.error = "iteration " + std::to_string(it) + ": " + e;
         return res;
@@ -381,7 +386,8 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       se_w[i] = pools[i].seW(n_rep);
       const CalibrationStep& s = j.cases[i];
       if (noisy && s.ok)
-        if (std::string e = identicalRepeatsError(s.run_rebound, s.run_wnc_over_wn, *cases[i].cfg); !e.empty())
+        if (std::string e = identicalRepeatsError(s.run_rebound, s.run_wnc_over_wn, *cases[i].cfg, !o.run && !o.run_case);
+            !e.empty())
           throw IdenticalRepeats{"case " + std::to_string(i + 1) + " (" + cases[i].name + "), evaluation " + std::to_string(it) +
                                  ": " + e};
     }

@@ -926,13 +926,39 @@ TEST(Calibrate, IdenticalRepeatsOnANoisyConfigurationAreAnError) {
       EXPECT_GT(runs, 6u);
     }
   }
-  // A recorded measured noise alone counts too; a single run never does.
+  // On a rig (over CAN, the real one) a noise identify measured there counts too; in process it
+  // does not (the plant model's noise is sensor.noise_* only); a single run never does.
   config::RigConfig measured = quiet0;
   measured.measured_force_noise_N = 0.5;
-  EXPECT_FALSE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, measured).empty());
-  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, quiet0).empty());
-  EXPECT_TRUE(identicalRepeatsError({1.0}, {1.0}, measured).empty());
-  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0 + 1e-15}, measured).empty());
+  EXPECT_FALSE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, measured, false).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, measured, true).empty());
+  EXPECT_FALSE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, t.c0, true).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0}, quiet0, false).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0}, {1.0}, measured, false).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0, 1.0 + 1e-15}, measured, false).empty());
+  EXPECT_TRUE(identicalRepeatsError({1.0, 1.0}, {1.0}, measured, false).empty());  // lists of unequal length
+}
+
+// The noise-free calibration of a noisy identification in process (the file records
+// measured_force_noise_N, the plant's sensor.noise_* set to 0, repeats as the file's default):
+// the plant model's runs are rightly identical, and the search runs (review of session 9: it had
+// stopped on "the runs ignore their seed").
+TEST(Calibrate, InProcessANoiseFreePlantWithAMeasuredNoiseRecordedRunsOn) {
+  const TwoCases t;
+  const model::StewartKinematics kin(t.geo);
+  config::RigConfig c = t.c0;
+  c.plant.sensor.noise_force_N = 0.0;
+  c.plant.sensor.noise_torque_Nm = 0.0;
+  c.measured_force_noise_N = 0.5;
+  ASSERT_EQ(defaultCalibrationRepeats(c), 4);
+  CalibrateOptions o;
+  o.repeats = 2;
+  o.max_iterations = 1;
+  const CalibrationResult r = calibrate(c, kin, o);  // in process: o.run empty
+  EXPECT_TRUE(r.error.empty()) << r.error;
+  ASSERT_FALSE(r.steps.empty());
+  ASSERT_EQ(r.steps.front().run_rebound.size(), 2u);
+  EXPECT_EQ(r.steps.front().run_rebound[0], r.steps.front().run_rebound[1]);  // identical, and rightly so
 }
 
 }  // namespace

@@ -84,12 +84,17 @@ inline constexpr double kCalibrationNoiseThresholdN = 0.05;
 inline constexpr int kMinNoiseStopDof = 8;
 
 /// With repeats: the message of the error calibrate and calibrateJoint stop on when the N repeats
-/// of an evaluation came out bit-identical (every R and wnc/wn equal) although `cfg` records F/T
-/// noise (sensor.noise_force_N or noise_torque_Nm > 0, or a measured_force_noise_N > 0): the runs
-/// ignored their seed (over CAN: a dockhil-vrig without --session-seeds), so the pooled spread would
-/// be 0 and the standard error a precision the search does not have. Empty when that is not so.
+/// of an evaluation came out bit-identical (every R and wnc/wn equal) although the runs should
+/// differ: the plant model's F/T noise is on (sensor.noise_force_N or noise_torque_Nm > 0) or, on a
+/// rig (`in_process` false: over CAN, the real rig), identify measured noise there
+/// (measured_force_noise_N > 0). Then the runs ignored their seed (over CAN: a dockhil-vrig without
+/// --session-seeds), so the pooled spread would be 0 and the standard error a precision the search
+/// does not have. Empty when that is not so (also when the two lists differ in length). A plant
+/// noise far below the sensor's quantum (1e-4 N against 0.02 N) can give identical metrics too: the
+/// message says so.
 [[nodiscard]] std::string identicalRepeatsError(const std::vector<double>& run_rebound,
-                                                const std::vector<double>& run_wnc_over_wn, const config::RigConfig& cfg);
+                                                const std::vector<double>& run_wnc_over_wn, const config::RigConfig& cfg,
+                                                bool in_process);
 
 /// One run of the search.
 struct CalibrationStep {
@@ -173,7 +178,11 @@ inline constexpr double kJointNoisyStepPerSe = 3.0;
 /// the metrics are close to linear in each term (issue 9's table: S(s)'s frequency -10 % / +10 %
 /// moves R by -6.9 % / +5.9 %, the delay -0.5 / +0.5 ms (13 %) by +2.1 / -2.0 %), and a step of
 /// at most a tenth of a positive parameter keeps the backward difference positive (the delay, the
-/// frequency, the damping, kp and the transition must be > 0).
+/// frequency, the damping and kp must be > 0) while the cap binds. It does not guarantee every
+/// other bound (the transition's two periods and leg limits, S(s) below 0.2 / period, a delay
+/// under 0.5 ms whose noise-free floor is above a tenth of it): a step that leaves one is a
+/// faulted run, and the search falls back to the backward difference, then half steps, then holds
+/// the parameter for that iteration.
 inline constexpr double kJointMaxStepFraction = 0.1;
 
 /// calibrateJoint's finite-difference step of one parameter, in units of its noise-free step
