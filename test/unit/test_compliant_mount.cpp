@@ -107,6 +107,34 @@ double periodOf(const std::vector<double>& x, double h) {
   return (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
 }
 
+TEST(CompliantMount, ARotatingBodysPointMovesWithOmegaCrossR) {
+  // The mounted (active) body turning: the velocity of its material point at p is v_c + w x
+  // (p - c) (c its centre), what the contact on a rotating active takes as the active point's
+  // velocity. From rest, one undamped step h under a pure torque T about z: w = h T / I_z (the
+  // spring holds nothing yet, no gyroscopic term at rest), the centre stays at rest.
+  CompliantMountParams p;
+  p.enabled = true;
+  p.frame_in_A.position_m = Vec3(0.05, 0.0, 0.2);  // c, axes those of A
+  p.stiffness_N_per_m = Vec3(1000.0, 1000.0, 1000.0);
+  p.stiffness_Nm_per_rad = Vec3(50.0, 50.0, 50.0);
+  p.mass_kg = 0.5;
+  p.inertia_kgm2 = Vec3(0.02, 0.03, 0.04);
+  CompliantMount m(p);
+  Wrench load;
+  load.torque_Nm = Vec3(0.0, 0.0, 0.4);
+  m.step(1e-3, load);
+  ASSERT_NEAR(m.state().rate_radps.z(), 1e-3 * 0.4 / 0.04, 1e-15);  // 0.01 rad/s
+  // A point 0.3 m from c along +y moves along -x at 0.01 x 0.3 = 3 mm/s; one along +x, along +y.
+  const Twist ty = m.pointTwist(Vec3(0.05, 0.3, 0.2));
+  EXPECT_NEAR(ty.linear_mps.x(), -0.003, 1e-12);
+  EXPECT_NEAR(ty.linear_mps.y(), 0.0, 1e-12);
+  EXPECT_NEAR(ty.linear_mps.z(), 0.0, 1e-12);
+  const Twist tx = m.pointTwist(Vec3(0.25, 0.0, 0.2));
+  EXPECT_NEAR(tx.linear_mps.x(), 0.0, 1e-12);
+  EXPECT_NEAR(tx.linear_mps.y(), 0.002, 1e-12);
+  EXPECT_NEAR(tx.angular_radps.z(), 0.01, 1e-15);
+}
+
 TEST(CompliantMount, FreeVibrationAtSqrtKOverMPerAxisAndItsDampingRatio) {
   const double h = 1e-4;
   const Mat3 R = handRotation();

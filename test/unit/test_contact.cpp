@@ -294,6 +294,66 @@ TEST(Contact, RegularisedCoulombFriction) {
   EXPECT_NEAR(slow.on_active_in_A.force_N.x(), 40.0 / std::sqrt(2.0), 1e-6);
 }
 
+TEST(Contact, SpinningPassiveDragsTheActiveAlongItsContactPointVelocity) {
+  // A ball carried 0.1 m off P's origin, P turned 90 deg about z and spinning about z: the
+  // ball's material point at the contact moves with v_P + w x r (r from P's origin, in A). By
+  // hand: the ball's centre in A is (0, 0.1, 0.009), the contact point under it at (0, 0.1, z_c);
+  // w = (0, 0, 2) rad/s gives w x r = (-0.2, 0, 0), plus P's own v = (0.05, 0, 0): the surface
+  // slides at (-0.15, 0, 0) m/s (>> v_eps) and drags the active plate along -x with mu F_n.
+  GeometricContactParams p;
+  p.active = {"plate", {halfspaceFacing(true)}, steel(), {}};
+  p.passive = {"ball", {sphere(0.01, Vec3(0.1, 0.0, 0.0))}, steel(), {}};
+  p.law.law = NormalLaw::kLinear;
+  p.law.stiffness = 1e5;
+  p.law.friction_mu = 0.4;
+  p.law.friction_v_eps_mps = 1e-3;
+  GeometricContact gc(p);
+  Pose P;
+  P.position_m = Vec3(0.0, 0.0, 0.009);  // 1 mm deep: F_n = 100 N
+  P.orientation = Quat(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitZ()));
+  Twist tw;
+  tw.linear_mps = Vec3(0.05, 0.0, 0.0);
+  tw.angular_radps = Vec3(0.0, 0.0, 2.0);
+  const ContactState& st = gc.evaluate(0.0, P, tw);
+  ASSERT_EQ(st.num_points, 1);
+  EXPECT_NEAR(st.points[0].position_m.x(), 0.0, 1e-9);
+  EXPECT_NEAR(st.points[0].position_m.y(), 0.1, 1e-9);
+  EXPECT_NEAR(st.points[0].normal_force_N, 100.0, 1e-6);
+  EXPECT_NEAR(st.points[0].depth_rate_mps, 0.0, 1e-12);  // w x r has no normal component here
+  const double v = 0.15, ft = 0.4 * 100.0 * v / std::sqrt(v * v + 1e-6);
+  EXPECT_NEAR(st.on_active_in_A.force_N.x(), -ft, 1e-9);
+  EXPECT_NEAR(st.on_active_in_A.force_N.y(), 0.0, 1e-9);
+  EXPECT_NEAR(st.on_active_in_A.force_N.z(), -100.0, 1e-9);
+  // About A's origin, by hand: (r_c x f)_z = x_c f_y - y_c f_x = 0.1 ft.
+  EXPECT_NEAR(st.on_active_in_A.torque_Nm.z(), 0.1 * ft, 1e-9);
+}
+
+TEST(Contact, SpinningPassivesNormalPointVelocityEntersHuntCrossleyDamping) {
+  // The same ball, P unrotated (ball centre at (0.1, 0, 0.009) in A), spinning about y at 1 rad/s:
+  // w x r = (w r_z, 0, -w r_x), so the contact point sinks into the plate at 0.1 m/s: delta rate
+  // +0.1 m/s and F_n = K delta^1.5 (1 + alpha 0.1) by hand. Spinning the other way: (1 - alpha 0.1).
+  GeometricContactParams p;
+  p.active = {"plate", {halfspaceFacing(true)}, steel(), {}};
+  p.passive = {"ball", {sphere(0.01, Vec3(0.1, 0.0, 0.0))}, steel(), {}};
+  p.law.law = NormalLaw::kHuntCrossley;
+  p.law.stiffness = 1e7;  // K, N/m^1.5
+  p.law.exponent = 1.5;
+  p.law.hc_alpha_s_per_m = 2.0;
+  GeometricContact gc(p);
+  Pose P;
+  P.position_m = Vec3(0.0, 0.0, 0.009);  // 1 mm deep
+  const double elastic = 1e7 * std::pow(1e-3, 1.5);
+  for (const double w : {1.0, -1.0}) {
+    Twist tw;
+    tw.angular_radps = Vec3(0.0, w, 0.0);
+    const ContactState& st = gc.evaluate(0.0, P, tw);
+    ASSERT_EQ(st.num_points, 1);
+    EXPECT_NEAR(st.points[0].depth_rate_mps, 0.1 * w, 1e-9) << "w " << w;
+    EXPECT_NEAR(st.points[0].normal_force_N, elastic * (1.0 + 2.0 * 0.1 * w), 1e-6) << "w " << w;
+    EXPECT_NEAR(st.on_active_in_A.force_N.z(), -elastic * (1.0 + 2.0 * 0.1 * w), 1e-6) << "w " << w;
+  }
+}
+
 /// The contact state of one active and one passive shape with P at `P_in_A` (at rest).
 ContactState evaluatePair(const ShapeSpec& active, const ShapeSpec& passive, const Vec3& P_in_A) {
   GeometricContactParams p;
