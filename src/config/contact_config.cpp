@@ -89,19 +89,30 @@ std::vector<ShapeSpec> readShapes(Reader& r, const std::string& base_dir) {
   return out;
 }
 
-contact::MechanismSpec readMechanism(Reader r, const std::string& base_dir, std::string* buffer_at) {
+contact::MechanismSpec readMechanism(Reader r, const std::string& base_dir, const MaterialUse& use, std::string* buffer_at) {
   if (r.has("file")) {
     const std::string file = resolve(base_dir, r.string("file"));
     r.finish();
     auto doc = std::make_shared<const Document>(loadDocument(file));
-    return readMechanism(Reader::root(doc), std::filesystem::path(file).parent_path().string(), buffer_at);
+    return readMechanism(Reader::root(doc), std::filesystem::path(file).parent_path().string(), use, buffer_at);
   }
   contact::MechanismSpec m;
   m.name = r.string("name");
-  Reader mat = r.child("material");
-  m.material.youngs_modulus_Pa = mat.number("youngs_modulus_Pa", Range::positive());
-  m.material.poisson_ratio = mat.number("poisson_ratio", Range{-1.0, 0.5, true, true});
-  mat.finish();
+  // The material acts only through Hertz's K from eq. 13: required there, refused elsewhere.
+  if (use.required) {
+    if (!r.has("material")) {
+      r.fail("material", "missing: " + use.law +
+                             " takes Hertz's K from the two mechanisms' materials (seed 000 eq. 13); give material "
+                             "{youngs_modulus_Pa, poisson_ratio}, or the law's stiffness");
+    }
+    Reader mat = r.child("material");
+    m.material.youngs_modulus_Pa = mat.number("youngs_modulus_Pa", Range::positive());
+    m.material.poisson_ratio = mat.number("poisson_ratio", Range{-1.0, 0.5, true, true});
+    mat.finish();
+  } else if (r.has("material")) {
+    r.fail("material", "not used by " + use.law +
+                           " (only a hertz or hunt_crossley law without a stiffness takes K from the materials): remove it");
+  }
   m.shapes = readShapes(r, base_dir);
   if (r.has("buffer")) {
     // A compliant element in series between shapes and the body (contact::SeriesBuffer).
@@ -134,6 +145,7 @@ contact::MechanismSpec readMechanism(Reader r, const std::string& base_dir, std:
 
 contact::GeometricContactParams readGeometricContact(Reader& c, const std::string& base_dir, double substep_s) {
   contact::GeometricContactParams p;
+  MaterialUse material;
   {
     Reader l = c.child("law");
     const std::string type = l.choice("type", {"linear", "hertz", "hunt_crossley"});
@@ -155,11 +167,14 @@ contact::GeometricContactParams readGeometricContact(Reader& c, const std::strin
     }
     p.law.friction_mu = l.numberOr("friction_mu", 0.0, Range::nonNegative());
     p.law.friction_v_eps_mps = l.numberOr("friction_v_eps_mps", 1e-3, Range::positive());
+    material.required = p.law.law != contact::NormalLaw::kLinear && !(p.law.stiffness > 0.0);
+    material.law = "the " + type + " law" + (p.law.law != contact::NormalLaw::kLinear && !material.required ? " with a stiffness" : "") +
+                   " (" + l.locate("type") + ")";
     l.finish();
   }
   std::string buffer_at;
-  p.active = readMechanism(c.child("active"), base_dir, &buffer_at);
-  p.passive = readMechanism(c.child("passive"), base_dir);
+  p.active = readMechanism(c.child("active"), base_dir, material, &buffer_at);
+  p.passive = readMechanism(c.child("passive"), base_dir, material);
   // The buffer's moving part on the contact spring, pushed explicitly once per sub-step.
   if (const contact::SeriesBufferStability st = contact::seriesBufferStability(p, substep_s); !st.stable()) {
     throw ConfigError(buffer_at + ": the series buffer is unstable at the plant's sub-step h = " + num(substep_s) +

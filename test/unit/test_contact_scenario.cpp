@@ -54,9 +54,9 @@ std::string seed002Scenario(const std::string& extra_contact = "", const std::st
          "contact:\n"
          "  model: geometric\n"
          "  law: {type: linear, stiffness_N_per_m: 1.0e5}\n"
-         "  active: {name: face, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3},\n"
+         "  active: {name: face,\n"
          "           shapes: [{name: plane, type: halfspace}]}\n"
-         "  passive: {name: ball, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3},\n"
+         "  passive: {name: ball,\n"
          "            shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]}\n" +
          extra_contact + figures;
 }
@@ -211,6 +211,54 @@ std::string expectConfigError(const std::string& file) {
   return "no error";
 }
 
+TEST(Scenario, AMechanismsMaterialIsRequiredWhereTheLawUsesItAndRefusedElsewhere) {
+  // `material` acts only through Hertz's K from eq. 13 (a hertz or hunt_crossley law without a
+  // stiffness): required there, refused under a linear law and under a Hertz law with its own K,
+  // at the mechanism file's line, naming the key and the law (with where its type key is).
+  const std::string mat = "material: {youngs_modulus_Pa: 7.0e10, poisson_ratio: 0.3}\n";
+  const std::string plane = "shapes: [{name: plane, type: halfspace}]\n";
+  const std::string ball = "shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]\n";
+  write("m_face.yaml", "name: face\n" + mat + plane);
+  write("m_face_bare.yaml", "name: face\n" + plane);
+  write("m_ball.yaml", "name: ball\n" + mat + ball);
+  write("m_ball_bare.yaml", "name: ball\n" + ball);
+  const auto scenario = [&](const std::string& name, const std::string& law, const std::string& active, const std::string& passive) {
+    std::string text = seed002Scenario();
+    const std::string linear = "{type: linear, stiffness_N_per_m: 1.0e5}";
+    text.replace(text.find(linear), linear.size(), law);
+    text = text.substr(0, text.find("  active: {name: face")) + "  active: {file: " + active + "}\n  passive: {file: " + passive + "}\n";
+    return write(name, text);
+  };
+  // The line of the scenario's contact.law (the law's type key is on it).
+  const std::string base = seed002Scenario();
+  const auto law_pos = base.find("  law: {type: linear");
+  ASSERT_NE(law_pos, std::string::npos);
+  const std::string law_at = ":" + std::to_string(1 + std::count(base.begin(), base.begin() + static_cast<long>(law_pos), '\n')) + ":";
+
+  std::string msg = expectConfigError(scenario("mat_linear.yaml", "{type: linear, stiffness_N_per_m: 1.0e5}", "m_face.yaml", "m_ball_bare.yaml"));
+  EXPECT_NE(msg.find("m_face.yaml:2:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("material"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not used by the linear law (" + dir() + "/mat_linear.yaml" + law_at), std::string::npos) << msg;
+  EXPECT_NE(msg.find("contact.law.type"), std::string::npos) << msg;
+
+  msg = expectConfigError(scenario("mat_hertz_k.yaml", "{type: hertz, stiffness: 1.0e9}", "m_face_bare.yaml", "m_ball.yaml"));
+  EXPECT_NE(msg.find("m_ball.yaml:2:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not used by the hertz law with a stiffness"), std::string::npos) << msg;
+
+  msg = expectConfigError(scenario("mat_hc.yaml", "{type: hunt_crossley, alpha_s_per_m: 0.1}", "m_face.yaml", "m_ball_bare.yaml"));
+  EXPECT_NE(msg.find("m_ball_bare.yaml:1:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("material: missing: the hunt_crossley law"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("mat_hc.yaml" + law_at), std::string::npos) << msg;
+
+  // Where they act, both materials are read (and reach eq. 13's K).
+  const ScenarioSpec ok = loadScenario(scenario("mat_hertz.yaml", "{type: hertz}", "m_face.yaml", "m_ball.yaml"));
+  EXPECT_EQ(ok.cfg.plant.geometric.active.material.youngs_modulus_Pa, 7.0e10);
+  EXPECT_EQ(ok.cfg.plant.geometric.passive.material.poisson_ratio, 0.3);
+  // And without them a linear or stiff Hertz law loads (the materials' defaults never act).
+  (void)loadScenario(scenario("bare_linear.yaml", "{type: linear, stiffness_N_per_m: 1.0e5}", "m_face_bare.yaml", "m_ball_bare.yaml"));
+  (void)loadScenario(scenario("bare_hertz_k.yaml", "{type: hertz, stiffness: 1.0e9}", "m_face_bare.yaml", "m_ball_bare.yaml"));
+}
+
 TEST(Scenario, BadKeysAreRefusedWithFileLineAndKey) {
   std::string text = seed002Scenario("  bogus_key: 1\n");
   std::string msg = expectConfigError(write("bad1.yaml", text));
@@ -236,7 +284,7 @@ TEST(Scenario, BadKeysAreRefusedWithFileLineAndKey) {
   EXPECT_NE(msg.find("capture"), std::string::npos) << msg;
 
   // A mechanism file that names a mesh that is not there.
-  write("mech.yaml", "name: hull\nmaterial: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3}\n"
+  write("mech.yaml", "name: hull\n"
                      "shapes: [{name: shell, type: mesh, file: missing.stl}]\n");
   text = seed002Scenario();
   const auto a = text.find("  passive: {name: ball");

@@ -680,8 +680,8 @@ std::string writeSeed002GeometryScenario(const std::string& tag, const std::stri
                 "contact:\n"
                 "  model: geometric\n"
                 "  law: {type: linear, stiffness_N_per_m: 1.0e5}\n"
-                "  active: {name: face, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3}, shapes: [{name: plane, type: halfspace}]}\n"
-                "  passive: {name: ball, material: {youngs_modulus_Pa: 7e10, poisson_ratio: 0.3},\n"
+                "  active: {name: face, shapes: [{name: plane, type: halfspace}]}\n"
+                "  passive: {name: ball,\n"
                 "            shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]}\n"
                 + tail)
                    .c_str());

@@ -6,8 +6,8 @@
 # angle: a deep receiving funnel of the probe-drogue class; h = 0.115 m / tan 30 deg = 0.19919 m).
 # The first version's 43.8 deg (h 0.12 m) was no better sourced and gave higher collision forces:
 # the lateral speed the wall imposes is the closing speed times tan beta (docs/scenarios.md).
+# Aluminium alloy (E 70 GPa, nu 0.33); not a key: seed 001's linear law takes no material.
 name: drogue
-material: {youngs_modulus_Pa: 70.0e9, poisson_ratio: 0.33}
 shapes:
   # Mouth radius 0.14 m at z = 0.06081 m, throat radius 0.025 m at z = 0.26 m (30 deg).
   - {name: cone, type: cone_shell, radius_m: 0.14, throat_radius_m: 0.025, length_m: 0.19919, segments: 128,

@@ -2,8 +2,10 @@
 # simplified to a straight line segment"): the probe head as a sphere at the end of the rod, the
 # buffer installed 0.29 m ahead of the active port. Frame: the active port A (z along the probe,
 # towards the passive spacecraft).
+# Aluminium alloy (E 70 GPa, nu 0.33). Seed 001's contact law is linear, which takes no
+# material: a `material` key is for a hertz or hunt_crossley law without a stiffness (K from
+# eq. 13 of seed 000) and is refused under any other law.
 name: probe
-material: {youngs_modulus_Pa: 70.0e9, poisson_ratio: 0.33}   # aluminium alloy (used by Hertz laws only)
 shapes:
   - {name: head, type: sphere, radius_m: 0.02, pose: {position_m: [0.0, 0.0, 0.29]}}
 # The buffer (seed 001 §4: "the buffer installation position in the active docking mechanism is of

@@ -26,8 +26,18 @@ namespace dockhil::config {
 /// the caller.
 [[nodiscard]] std::vector<contact::ShapeSpec> readShapes(Reader& r, const std::string& base_dir);
 
+/// Whether the contact law reads the mechanisms' `material`: only a hertz or hunt_crossley law
+/// without a `stiffness` does (K from the two materials, seed 000 eq. 13).
+struct MaterialUse {
+  bool required = true;
+  std::string law;  ///< the law as the errors name it, with where its `type` key is
+};
+
 /// Reads one mechanism mapping (`name`, `material`, `shapes` | `file` | `urdf` + `link`).
+/// `material` is required when `use.required` and refused otherwise (a key that would not act),
+/// both errors at the mechanism's file:line:col naming the key and the law.
 /// `buffer_at`, when given, receives where the `buffer` mapping's mass_kg key is (file:line:col: key).
-[[nodiscard]] contact::MechanismSpec readMechanism(Reader r, const std::string& base_dir, std::string* buffer_at = nullptr);
+[[nodiscard]] contact::MechanismSpec readMechanism(Reader r, const std::string& base_dir, const MaterialUse& use,
+                                                   std::string* buffer_at = nullptr);
 
 }  // namespace dockhil::config
