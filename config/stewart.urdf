@@ -5,8 +5,18 @@
      base r = 1 m, top r = 0.6 m, home height = 1.1 m, L0 = 1.274514 m, stroke +/- 0.25 m, max leg velocity 0.5 m/s.
      top_floating origin = home pose (initial guess for the loader's FK). -->
 <robot name="dockhil_stewart">
-  <link name="base_link"/>
-  <link name="top_link"/>
+  <link name="base_link">
+    <collision>
+      <origin xyz="0 0 -0.025" rpy="0 0 0"/>
+      <geometry><cylinder radius="1.05" length="0.05"/></geometry>
+    </collision>
+  </link>
+  <link name="top_link">
+    <collision>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.65" length="0.04"/></geometry>
+    </collision>
+  </link>
   <joint name="top_floating" type="floating">
     <parent link="base_link"/>
     <child link="top_link"/>
@@ -20,8 +30,18 @@
     <origin xyz="0.385672565812 -0.459626665871 0" rpy="0 0 0"/>
   </joint>
   <link name="leg1_u"/>
-  <link name="leg1_cyl"/>
-  <link name="leg1_rod"/>
+  <link name="leg1_cyl">
+    <collision>
+      <origin xyz="0 0 0.512257227435" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="1.02451445487"/></geometry>
+    </collision>
+  </link>
+  <link name="leg1_rod">
+    <collision>
+      <origin xyz="0 0 1.02451445487" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5"/></geometry>
+    </collision>
+  </link>
   <link name="leg1_tip"/>
   <joint name="leg1_u1" type="revolute">
     <parent link="base_link"/>
@@ -57,8 +77,18 @@
     <origin xyz="0.385672565812 0.459626665871 0" rpy="0 0 0"/>
   </joint>
   <link name="leg2_u"/>
-  <link name="leg2_cyl"/>
-  <link name="leg2_rod"/>
+  <link name="leg2_cyl">
+    <collision>
+      <origin xyz="0 0 0.512257227435" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="1.02451445487"/></geometry>
+    </collision>
+  </link>
+  <link name="leg2_rod">
+    <collision>
+      <origin xyz="0 0 1.02451445487" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5"/></geometry>
+    </collision>
+  </link>
   <link name="leg2_tip"/>
   <joint name="leg2_u1" type="revolute">
     <parent link="base_link"/>
@@ -94,8 +124,18 @@
     <origin xyz="0.205212085995 0.563815572472 0" rpy="0 0 0"/>
   </joint>
   <link name="leg3_u"/>
-  <link name="leg3_cyl"/>
-  <link name="leg3_rod"/>
+  <link name="leg3_cyl">
+    <collision>
+      <origin xyz="0 0 0.512257227435" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="1.02451445487"/></geometry>
+    </collision>
+  </link>
+  <link name="leg3_rod">
+    <collision>
+      <origin xyz="0 0 1.02451445487" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5"/></geometry>
+    </collision>
+  </link>
   <link name="leg3_tip"/>
   <joint name="leg3_u1" type="revolute">
     <parent link="base_link"/>
@@ -131,8 +171,18 @@
     <origin xyz="-0.590884651807 0.1041889066 0" rpy="0 0 0"/>
   </joint>
   <link name="leg4_u"/>
-  <link name="leg4_cyl"/>
-  <link name="leg4_rod"/>
+  <link name="leg4_cyl">
+    <collision>
+      <origin xyz="0 0 0.512257227435" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="1.02451445487"/></geometry>
+    </collision>
+  </link>
+  <link name="leg4_rod">
+    <collision>
+      <origin xyz="0 0 1.02451445487" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5"/></geometry>
+    </collision>
+  </link>
   <link name="leg4_tip"/>
   <joint name="leg4_u1" type="revolute">
     <parent link="base_link"/>
@@ -168,8 +218,18 @@
     <origin xyz="-0.590884651807 -0.1041889066 0" rpy="0 0 0"/>
   </joint>
   <link name="leg5_u"/>
-  <link name="leg5_cyl"/>
-  <link name="leg5_rod"/>
+  <link name="leg5_cyl">
+    <collision>
+      <origin xyz="0 0 0.512257227435" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="1.02451445487"/></geometry>
+    </collision>
+  </link>
+  <link name="leg5_rod">
+    <collision>
+      <origin xyz="0 0 1.02451445487" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5"/></geometry>
+    </collision>
+  </link>
   <link name="leg5_tip"/>
   <joint name="leg5_u1" type="revolute">
     <parent link="base_link"/>
@@ -205,8 +265,18 @@
     <origin xyz="0.205212085995 -0.563815572472 0" rpy="0 0 0"/>
   </joint>
   <link name="leg6_u"/>
-  <link name="leg6_cyl"/>
-  <link name="leg6_rod"/>
+  <link name="leg6_cyl">
+    <collision>
+      <origin xyz="0 0 0.512257227435" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="1.02451445487"/></geometry>
+    </collision>
+  </link>
+  <link name="leg6_rod">
+    <collision>
+      <origin xyz="0 0 1.02451445487" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5"/></geometry>
+    </collision>
+  </link>
   <link name="leg6_tip"/>
   <joint name="leg6_u1" type="revolute">
     <parent link="base_link"/>

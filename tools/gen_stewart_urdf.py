@@ -41,6 +41,15 @@ MAX_LEG_VELOCITY_MPS = 0.5
 ACTUATOR_EFFORT_N = 20000.0
 UJOINT_HALF_RANGE_RAD = math.radians(45.0)  # passive universal-joint cone
 UJOINT_VELOCITY_RADPS = 2.0
+# Collision geometry (the interference check, docs/safety.md): the plates as discs under their
+# frames' z = 0 (top: under the anchor plane), each leg's actuator housing (on legN_cyl, from the
+# universal joint to the shortest leg length) and rod (on legN_rod, ending at the spherical joint).
+BASE_PLATE_RADIUS_M = 1.05
+BASE_PLATE_THICKNESS_M = 0.05
+TOP_PLATE_RADIUS_M = 0.65
+TOP_PLATE_THICKNESS_M = 0.04
+LEG_HOUSING_RADIUS_M = 0.03
+LEG_ROD_RADIUS_M = 0.02
 
 
 def base_anchor_angles_deg():
@@ -92,6 +101,16 @@ def platform():
     return legs
 
 
+def collision_link(w, name, radius, length, z_centre):
+    """A link with one <collision> cylinder along its z axis, centred at z_centre."""
+    w(f'  <link name="{name}">')
+    w("    <collision>")
+    w(f'      <origin xyz="0 0 {fmt(z_centre)}" rpy="0 0 0"/>')
+    w(f'      <geometry><cylinder radius="{fmt(radius)}" length="{fmt(length)}"/></geometry>')
+    w("    </collision>")
+    w("  </link>")
+
+
 def urdf_text():
     legs = platform()
     out = []
@@ -105,8 +124,8 @@ def urdf_text():
       f" max leg velocity {fmt(MAX_LEG_VELOCITY_MPS)} m/s.")
     w("     top_floating origin = home pose (initial guess for the loader's FK). -->")
     w('<robot name="dockhil_stewart">')
-    w('  <link name="base_link"/>')
-    w('  <link name="top_link"/>')
+    collision_link(w, "base_link", BASE_PLATE_RADIUS_M, BASE_PLATE_THICKNESS_M, -0.5 * BASE_PLATE_THICKNESS_M)
+    collision_link(w, "top_link", TOP_PLATE_RADIUS_M, TOP_PLATE_THICKNESS_M, -0.5 * TOP_PLATE_THICKNESS_M)
     w('  <joint name="top_floating" type="floating">')
     w('    <parent link="base_link"/>')
     w('    <child link="top_link"/>')
@@ -122,8 +141,13 @@ def urdf_text():
         w(f'    <child link="top_anchor{i}"/>')
         w(f'    <origin xyz="{vec(leg["b"])}" rpy="0 0 0"/>')
         w("  </joint>")
-        for part in ("u", "cyl", "rod", "tip"):
-            w(f'  <link name="leg{i}_{part}"/>')
+        # Housing from the U-joint (z 0) to the shortest leg length; rod of twice the stroke ending
+        # at the tip (z L0 in the rod frame): at full extension it starts where the housing ends.
+        housing = leg["L0"] - STROKE_M
+        w(f'  <link name="leg{i}_u"/>')
+        collision_link(w, f"leg{i}_cyl", LEG_HOUSING_RADIUS_M, housing, 0.5 * housing)
+        collision_link(w, f"leg{i}_rod", LEG_ROD_RADIUS_M, 2.0 * STROKE_M, leg["L0"] - STROKE_M)
+        w(f'  <link name="leg{i}_tip"/>')
         w(f'  <joint name="leg{i}_u1" type="revolute">')
         w('    <parent link="base_link"/>')
         w(f'    <child link="leg{i}_u"/>')

@@ -69,11 +69,11 @@ contact:
 # the drogue on the top). The drogue's socket floor lies 10 mm inside the 40 mm top plate (P is
 # 0.30 m above the anchor plane, the floor at z = 0.31 in P): its socket is recessed into a
 # central opening of the plate, 60 mm in radius (the floor's 50 mm disc and 10 mm around it).
+# The legs' radius (30 mm) and the plates (top 0.65 m x 40 mm, base 1.05 m x 50 mm) are the
+# platform URDF's collision geometry (config/stewart.urdf); a key here would override its part.
 interference:
   min_clearance_m: 0.02
-  leg_radius_m: 0.03
-  top_plate: {radius_m: 0.65, thickness_m: 0.04, opening_radius_m: 0.06}
-  base_plate: {radius_m: 1.05, thickness_m: 0.05}
+  top_plate: {opening_radius_m: 0.06}
   mechanisms: true
 capture:
   # The probe head past the throat, in the latch socket.

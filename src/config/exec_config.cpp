@@ -1,6 +1,7 @@
 #include "dockhil/config/exec_config.h"
 
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 #include "dockhil/config/contact_config.h"
@@ -16,7 +17,8 @@ namespace {
 bool interferenceShape(const contact::ShapeSpec& s) { return contact::interferenceCheckable(s); }
 }  // namespace
 
-void readInterference(Reader i, const std::string& base_dir, const contact::GeometricContactParams* geometric, SafetyConfig& p) {
+void readInterference(Reader i, const std::string& base_dir, const contact::GeometricContactParams* geometric,
+                      const PlatformCollisionSource& platform, SafetyConfig& p) {
   // The whole check from this block (a scenario's replaces the rig's).
   const SafetyConfig defaults;
   p.frame_shapes.clear();
@@ -24,20 +26,41 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
   p.top_plate_opening_radius_m = defaults.top_plate_opening_radius_m;
   p.interference = true;
   p.min_clearance_m = i.number("min_clearance_m", Range::nonNegative());
-  p.leg_radius_m = i.number("leg_radius_m", Range::positive());
-  Reader t = i.child("top_plate");
-  p.top_plate_radius_m = t.number("radius_m", Range::positive());
-  p.top_plate_thickness_m = t.number("thickness_m", Range::positive());
-  if (t.has("opening_radius_m")) {
-    p.top_plate_opening_radius_m = t.number("opening_radius_m", Range::nonNegative());
-    if (!(p.top_plate_opening_radius_m < p.top_plate_radius_m))
-      t.fail("opening_radius_m", "expected opening_radius_m < radius_m (an opening inside the plate)");
-  }
-  t.finish();
-  Reader b = i.child("base_plate");
-  p.base_plate_radius_m = b.number("radius_m", Range::positive());
-  p.base_plate_thickness_m = b.number("thickness_m", Range::positive());
-  b.finish();
+  // A size the block leaves out: the URDF's collision geometry of that part (loaded once).
+  std::optional<model::PlatformCollision> urdf;
+  const auto size = [&](Reader& r, const std::string& key, double model::PlatformCollision::*field, const std::string& part) {
+    if (r.has(key)) return r.number(key, Range::positive());
+    if (!urdf) urdf = platform.load ? platform.load() : model::PlatformCollision{};
+    const double v = (*urdf).*field;
+    if (!(v > 0.0)) {
+      r.fail(key, "not given, and the platform URDF" + (platform.urdf_path.empty() ? std::string() : " (" + platform.urdf_path + ")") +
+                      " has no <collision> for " + part + ": give " + key + " or the URDF's collision geometry (docs/safety.md)");
+    }
+    return v;
+  };
+  p.leg_radius_m = size(i, "leg_radius_m", &model::PlatformCollision::leg_radius_m, "the legs (cylinders on their prismatic joints' links)");
+  const auto plate = [&](const std::string& key, double model::PlatformCollision::*radius, double model::PlatformCollision::*thickness,
+                         const std::string& link, double* r_out, double* t_out) {
+    if (!i.has(key)) {  // the whole plate from the URDF
+      (void)size(i, key, radius, "the " + key + " (a cylinder on " + link + ")");
+      *r_out = (*urdf).*radius;
+      *t_out = (*urdf).*thickness;
+      return;
+    }
+    Reader t = i.child(key);
+    *r_out = size(t, "radius_m", radius, "the " + key + " (a cylinder on " + link + ")");
+    *t_out = size(t, "thickness_m", thickness, "the " + key + " (a cylinder on " + link + ")");
+    if (key == "top_plate" && t.has("opening_radius_m")) {
+      p.top_plate_opening_radius_m = t.number("opening_radius_m", Range::nonNegative());
+      if (!(p.top_plate_opening_radius_m < *r_out))
+        t.fail("opening_radius_m", "expected opening_radius_m < radius_m (an opening inside the plate)");
+    }
+    t.finish();
+  };
+  plate("top_plate", &model::PlatformCollision::top_plate_radius_m, &model::PlatformCollision::top_plate_thickness_m, "the top link",
+        &p.top_plate_radius_m, &p.top_plate_thickness_m);
+  plate("base_plate", &model::PlatformCollision::base_plate_radius_m, &model::PlatformCollision::base_plate_thickness_m,
+        "the base link", &p.base_plate_radius_m, &p.base_plate_thickness_m);
   if (i.has("frame")) {
     Reader f = i.child("frame");
     p.frame_shapes = readShapes(f, base_dir);
@@ -66,7 +89,8 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
   i.finish();
 }
 
-ExecConfig readExecConfig(Reader e, const std::string& base_dir, const contact::GeometricContactParams* geometric) {
+ExecConfig readExecConfig(Reader e, const std::string& base_dir, const contact::GeometricContactParams* geometric,
+                          const PlatformCollisionSource& platform) {
   ExecConfig out;
   out.present = true;
   {
@@ -104,7 +128,7 @@ ExecConfig readExecConfig(Reader e, const std::string& base_dir, const contact::
     p.energy_floor_J = s.number("energy_floor_J", Range::positive());
     p.contact_threshold_N = s.number("contact_threshold_N", Range::positive());
     p.overrun_fault_streak = static_cast<int>(s.integer("overrun_fault_streak", Range::closed(1, 100000)));
-    if (s.has("interference")) readInterference(s.child("interference"), base_dir, geometric, p);
+    if (s.has("interference")) readInterference(s.child("interference"), base_dir, geometric, platform, p);
     s.finish();
   }
   {

@@ -396,7 +396,8 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
   }
   if (root.has("executive")) {
     cfg.executive = readExecConfig(root.child("executive"), std::filesystem::path(doc->fileOf("executive")).parent_path().string(),
-                                   cfg.plant.contact_model == model::ContactModel::kGeometric ? &cfg.plant.geometric : nullptr);
+                                   cfg.plant.contact_model == model::ContactModel::kGeometric ? &cfg.plant.geometric : nullptr,
+                                   platformCollision(cfg));
     if (cfg.executive.realtime.wake_ahead_us * 1e-6 >= 0.5 * cfg.period_s)
       root.child("executive").child("realtime").fail(
           "wake_ahead_us", "expected less than half the loop period (" + std::to_string(0.5e6 * cfg.period_s) +
@@ -422,6 +423,19 @@ RigConfig loadRigConfig(const std::string& path, const std::vector<std::string>&
   }
   root.finish();
   return cfg;
+}
+
+PlatformCollisionSource platformCollision(const RigConfig& cfg) {
+  PlatformCollisionSource src;
+  src.urdf_path = cfg.platform.urdf_path;
+  src.load = [file = cfg.file, urdf = cfg.platform.urdf_path, closures = cfg.platform.closures]() {
+    try {
+      return model::loadStewartUrdf(urdf, closures).collision;
+    } catch (const model::GeometryError& e) {
+      throw ConfigError(file + ": platform.urdf: " + e.what());
+    }
+  };
+  return src;
 }
 
 model::StewartGeometry loadPlatform(const RigConfig& cfg) {

@@ -174,11 +174,16 @@ class CaptureHandler : public console_bridge::OutputHandler {
       if (!text_.empty()) text_ += "; ";
       text_ += text;
     }
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) errors_ = true;
   }
   [[nodiscard]] const std::string& text() const { return text_; }
+  /// urdfdom logged an error (it may still return a model: a <collision> it cannot read, e.g. a
+  /// cylinder without its radius, is dropped from the link with an error message only).
+  [[nodiscard]] bool errors() const { return errors_; }
 
  private:
   std::string text_;
+  bool errors_ = false;
 };
 
 Isometry toIsometry(const urdf::Pose& pose) {
@@ -331,6 +336,60 @@ void checkAnchorSet(const std::array<Vec3, kNumLegs>& pts, const std::array<std:
   }
 }
 
+
+const char* geometryName(int type) {
+  switch (type) {
+    case urdf::Geometry::SPHERE: return "sphere";
+    case urdf::Geometry::BOX: return "box";
+    case urdf::Geometry::CYLINDER: return "cylinder";
+    case urdf::Geometry::MESH: return "mesh";
+    default: return "unknown geometry";
+  }
+}
+
+/// A `<collision>` cylinder of `link` whose axis is the link's z (origin on it, rotation keeping
+/// z up to sign); refused otherwise, naming the link and `what` it must be.
+const urdf::Cylinder& axialCylinder(const urdf::Link& link, const urdf::Collision& c, const std::string& what,
+                                    const Reporter& rep) {
+  if (!c.geometry) rep.fail("link '" + link.name + "': <collision> without geometry; expected " + what);
+  if (c.geometry->type != urdf::Geometry::CYLINDER) {
+    rep.fail("link '" + link.name + "': <collision> is a " + geometryName(c.geometry->type) + "; expected " + what);
+  }
+  const auto& cyl = static_cast<const urdf::Cylinder&>(*c.geometry);
+  const Isometry t = toIsometry(c.origin);
+  const Vec3 z = t.linear() * Vec3::UnitZ();
+  if (!(cyl.radius > 0.0) || !(cyl.length > 0.0) || !std::isfinite(cyl.radius) || !std::isfinite(cyl.length)) {
+    std::ostringstream s;
+    s << "link '" << link.name << "': <collision> cylinder radius " << cyl.radius << " length " << cyl.length
+      << "; expected " << what << " with radius and length > 0";
+    rep.fail(s.str());
+  }
+  if (std::abs(t.translation().x()) > kOffsetToleranceM || std::abs(t.translation().y()) > kOffsetToleranceM ||
+      std::abs(std::abs(z.z()) - 1.0) > 1e-9) {
+    rep.fail("link '" + link.name + "': <collision> cylinder at " + fmtVec(t.translation()) + " with axis " + fmtVec(z) +
+             "; expected " + what);
+  }
+  return cyl;
+}
+
+/// A plate link's collision (PlatformCollision): none, or one cylinder under the frame's origin.
+void readPlate(const urdf::Link& link, double* radius, double* thickness, const Reporter& rep) {
+  if (link.collision_array.empty()) return;
+  const std::string what = "one cylinder with axis z and origin (0, 0, -length/2): the plate under the frame's z = 0";
+  if (link.collision_array.size() != 1) {
+    rep.fail("link '" + link.name + "' has " + std::to_string(link.collision_array.size()) + " <collision> elements; expected " + what);
+  }
+  const urdf::Collision& c = *link.collision_array.front();
+  const urdf::Cylinder& cyl = axialCylinder(link, c, what, rep);
+  if (std::abs(c.origin.position.z + 0.5 * cyl.length) > kOffsetToleranceM) {
+    std::ostringstream s;
+    s << "link '" << link.name << "': <collision> cylinder origin z " << c.origin.position.z << " for length " << cyl.length
+      << "; expected " << what;
+    rep.fail(s.str());
+  }
+  *radius = cyl.radius;
+  *thickness = cyl.length;
+}
 }  // namespace
 
 StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<LoopClosure, kNumLegs>& closures) {
@@ -400,6 +459,10 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
       rep.fail("urdfdom could not parse the file (" + (why.empty() ? std::string("no details") : why) +
                "); expected a valid URDF tree");
     }
+    if (capture.errors()) {
+      rep.fail("urdfdom reported errors and dropped what it could not read (" + capture.text() +
+               "); expected a URDF it reads whole");
+    }
   }
   // Same two-parent check on urdfdom's own joint map (robust to anything the scanner missed).
   {
@@ -459,6 +522,7 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   std::array<std::string, kNumLegs> u1_names;
   std::array<std::string, kNumLegs> anchor_names;
   std::set<std::string> used_joints;
+  std::vector<std::string> legs_with_collision;  // per leg: its cylinder link if it has <collision>, else ""
   for (std::size_t i = 0; i < kNumLegs; ++i) {
     const LoopClosure& c = closures[i];
     const LegChain chain = walkLegChain(*model, c.leg_tip_link, base, rep);
@@ -530,6 +594,28 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
       rep.fail(s.str());
     }
 
+    // The leg's collision geometry (PlatformCollision): cylinders on the axis, on the prismatic
+    // joint's two links only.
+    {
+      bool any = false;
+      for (const std::string* name : {&u1.child_link_name, &tip.child_link_name}) {
+        const urdf::LinkConstSharedPtr l = model->getLink(*name);
+        if (l && !l->collision_array.empty()) {
+          rep.fail("link '" + *name + "' has <collision>; expected a leg's collision geometry on the links of its prismatic "
+                   "joint '" + slide.name + "' ('" + slide.parent_link_name + "', '" + slide.child_link_name + "')");
+        }
+      }
+      for (const std::string* name : {&slide.parent_link_name, &slide.child_link_name}) {
+        const urdf::LinkConstSharedPtr l = model->getLink(*name);
+        for (const auto& col : l->collision_array) {
+          const urdf::Cylinder& cyl = axialCylinder(*l, *col, "cylinders on the leg's axis (the link's z)", rep);
+          geometry.collision.leg_radius_m = std::max(geometry.collision.leg_radius_m, cyl.radius);
+          any = true;
+        }
+      }
+      legs_with_collision.push_back(any ? slide.parent_link_name : std::string());
+    }
+
     LegGeometry& leg = geometry.legs[i];
     const std::string& tip_name = c.leg_tip_link;
     leg.name = tip_name.size() > 4 && tip_name.compare(tip_name.size() - 4, 4, "_tip") == 0
@@ -552,6 +638,16 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   }
   checkAnchorSet(base_anchors, u1_names, "base", rep);
   checkAnchorSet(top_anchors, anchor_names, "top", rep);
+  // The legs' collision geometry: all six legs or none.
+  for (std::size_t i = 0; i < kNumLegs; ++i) {
+    if (geometry.collision.leg_radius_m > 0.0 && legs_with_collision[i].empty()) {
+      const auto with = std::find_if(legs_with_collision.begin(), legs_with_collision.end(), [](const std::string& n) { return !n.empty(); });
+      rep.fail("leg chain to '" + closures[i].leg_tip_link + "' has no <collision> while '" + *with +
+               "' has; expected the collision geometry of all six legs or of none");
+    }
+  }
+  readPlate(*model->getLink(base), &geometry.collision.base_plate_radius_m, &geometry.collision.base_plate_thickness_m, rep);
+  readPlate(*top_link, &geometry.collision.top_plate_radius_m, &geometry.collision.top_plate_thickness_m, rep);
 
   // --- Home pose: every leg at mid-stroke --------------------------------------------------------
   LegVector mid;

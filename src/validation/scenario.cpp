@@ -393,7 +393,7 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
   if (root.has("interference")) {
     config::readInterference(root.child("interference"), dir,
                              cfg.plant.contact_model == model::ContactModel::kGeometric ? &cfg.plant.geometric : nullptr,
-                             cfg.executive.safety);
+                             config::platformCollision(cfg), cfg.executive.safety);
   }
   if (root.has("capture")) {
     Reader c = root.child("capture");

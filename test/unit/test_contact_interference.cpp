@@ -710,6 +710,171 @@ TEST(Interference, ConfigKeys) {
   EXPECT_NE(no_mech.second.find("executive.safety.interference.mechanisms"), std::string::npos) << no_mech.second;
 }
 
+// The platform URDF (config/stewart.urdf) with some of its collision geometry edited.
+struct UrdfVariant {
+  std::string urdf, rig;  // files
+};
+std::string readText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+void replaceAll(std::string& text, const std::string& from, const std::string& to) {
+  std::size_t n = 0;
+  for (auto at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()), ++n) text.replace(at, from.size(), to);
+  ASSERT_GT(n, 0u) << from;
+}
+// The reference rig (config/validation.yaml) on a copy of the URDF, with an interference block.
+UrdfVariant urdfVariant(const std::string& name, const std::string& urdf_text, const std::string& interference) {
+  const std::string src = std::string(DOCKHIL_SOURCE_DIR) + "/config/";
+  const auto dir = std::filesystem::temp_directory_path() / ("dockhil_urdf_collision_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  UrdfVariant v{(dir / (name + ".urdf")).string(), (dir / (name + ".yaml")).string()};
+  std::ofstream(v.urdf) << urdf_text;
+  std::string rig = readText(src + "validation.yaml");
+  const std::string urdf_key = "urdf: stewart.urdf";
+  const std::string anchor = "    overrun_fault_streak: 10\n";
+  EXPECT_NE(rig.find(urdf_key), std::string::npos);
+  EXPECT_NE(rig.find(anchor), std::string::npos);
+  rig.replace(rig.find(urdf_key), urdf_key.size(), "urdf: " + v.urdf);
+  rig.replace(rig.find(anchor), anchor.size(), anchor + interference);
+  std::ofstream(v.rig) << rig;
+  return v;
+}
+// The check as the safety monitor builds it from the configuration's sizes.
+InterferenceConfig checkOf(const config::SafetyConfig& s) {
+  InterferenceConfig c;
+  c.enabled = true;
+  c.min_clearance_m = s.min_clearance_m;
+  c.leg_radius_m = s.leg_radius_m;
+  c.top_plate_radius_m = s.top_plate_radius_m;
+  c.top_plate_thickness_m = s.top_plate_thickness_m;
+  c.base_plate_radius_m = s.base_plate_radius_m;
+  c.base_plate_thickness_m = s.base_plate_thickness_m;
+  return c;
+}
+std::string configError(const std::string& rig) {
+  try {
+    const config::RigConfig cfg = config::loadRigConfig(rig);
+    (void)config::loadPlatform(cfg);
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(Interference, SizesLeftOutComeFromTheUrdfsCollisionGeometryAndAKeyOverridesIt) {
+  const std::string reference = readText(std::string(DOCKHIL_SOURCE_DIR) + "/config/stewart.urdf");
+  // The shipped URDF's collision geometry is the shipped scenarios' interference keys.
+  {
+    const UrdfVariant v = urdfVariant("shipped", reference, "    interference: {min_clearance_m: 0.02}\n");
+    const config::RigConfig cfg = config::loadRigConfig(v.rig);
+    const auto& s = cfg.executive.safety;
+    EXPECT_EQ(s.leg_radius_m, 0.03);  // the housing (0.03) over the rod (0.02)
+    EXPECT_EQ(s.top_plate_radius_m, 0.65);
+    EXPECT_EQ(s.top_plate_thickness_m, 0.04);
+    EXPECT_EQ(s.base_plate_radius_m, 1.05);
+    EXPECT_EQ(s.base_plate_thickness_m, 0.05);
+  }
+  // Thicker housings (45 mm), a top plate 0.7 m x 60 mm.
+  std::string edited = reference;
+  replaceAll(edited, "<cylinder radius=\"0.03\" ", "<cylinder radius=\"0.045\" ");
+  replaceAll(edited, "<origin xyz=\"0 0 -0.02\" rpy=\"0 0 0\"/>\n      <geometry><cylinder radius=\"0.65\" length=\"0.04\"/>",
+             "<origin xyz=\"0 0 -0.03\" rpy=\"0 0 0\"/>\n      <geometry><cylinder radius=\"0.7\" length=\"0.06\"/>");
+  const UrdfVariant v = urdfVariant("edited", edited, "    interference: {min_clearance_m: 0.02}\n");
+  const config::RigConfig cfg = config::loadRigConfig(v.rig);
+  const model::StewartGeometry g = config::loadPlatform(cfg);
+  const auto& s = cfg.executive.safety;
+  EXPECT_EQ(s.leg_radius_m, 0.045);
+  EXPECT_EQ(s.top_plate_radius_m, 0.7);
+  EXPECT_EQ(s.top_plate_thickness_m, 0.06);
+  EXPECT_EQ(s.base_plate_radius_m, 1.05);
+  InterferenceCheck check(checkOf(s), g);
+  // By hand: the legs' axes' segment distance less two 45 mm radii, and the 60 mm top plate's
+  // underside above the base plate's top face (z = 0) at the pose's height.
+  for (const Pose& top : {g.home_top_in_base, yawed(0.4, 0.9), yawed(-0.3, 0.16)}) {
+    const Reference legs = legReference(g, top, 0.045);
+    const double plates = top.position_m.z() - 0.06;
+    const InterferenceCheck::Result r = check.check(top);
+    EXPECT_NEAR(r.clearance_m, std::max(0.0, std::min(legs.clearance, plates)), 1e-6) << top.position_m.transpose();
+  }
+  // A key overrides the URDF's size of its part, the others still from the URDF.
+  const UrdfVariant o = urdfVariant("override", edited,
+                                    "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.025, top_plate: {thickness_m: 0.01}}\n");
+  const config::RigConfig co = config::loadRigConfig(o.rig);
+  EXPECT_EQ(co.executive.safety.leg_radius_m, 0.025);
+  EXPECT_EQ(co.executive.safety.top_plate_radius_m, 0.7);
+  EXPECT_EQ(co.executive.safety.top_plate_thickness_m, 0.01);
+  InterferenceCheck overridden(checkOf(co.executive.safety), g);
+  const Pose low = yawed(-0.3, 0.16);
+  const Reference legs = legReference(g, low, 0.025);
+  EXPECT_NEAR(overridden.check(low).clearance_m, std::max(0.0, std::min(legs.clearance, 0.16 - 0.01)), 1e-6);
+}
+
+TEST(Interference, CollisionGeometryTheCheckCannotTakeIsRefusedNamingTheLink) {
+  const std::string reference = readText(std::string(DOCKHIL_SOURCE_DIR) + "/config/stewart.urdf");
+  const std::string block = "    interference: {min_clearance_m: 0.02}\n";
+  const std::string housing3 =
+      "<link name=\"leg3_cyl\">\n    <collision>\n      <origin xyz=\"0 0 0.512257227435\" rpy=\"0 0 0\"/>\n"
+      "      <geometry><cylinder radius=\"0.03\" length=\"1.02451445487\"/></geometry>";
+  ASSERT_NE(reference.find(housing3), std::string::npos);
+  const auto with = [&](const std::string& from, const std::string& to) {
+    std::string t = reference;
+    replaceAll(t, from, to);
+    return t;
+  };
+  // A mesh for a leg.
+  std::string msg = configError(urdfVariant("mesh", with(housing3, "<link name=\"leg3_cyl\">\n    <collision>\n      <origin xyz=\"0 0 0.5\" rpy=\"0 0 0\"/>\n"
+                                                                  "      <geometry><mesh filename=\"housing.stl\"/></geometry>"),
+                                            block).rig);
+  EXPECT_NE(msg.find("platform.urdf"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("link 'leg3_cyl'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("is a mesh"), std::string::npos) << msg;
+  // A cylinder off the leg's axis.
+  msg = configError(urdfVariant("offset", with(housing3, "<link name=\"leg3_cyl\">\n    <collision>\n      <origin xyz=\"0.1 0 0.5\" rpy=\"0 0 0\"/>\n"
+                                                         "      <geometry><cylinder radius=\"0.03\" length=\"1.02451445487\"/></geometry>"),
+                                block).rig);
+  EXPECT_NE(msg.find("link 'leg3_cyl'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("on the leg's axis"), std::string::npos) << msg;
+  // A cylinder without its radius: urdfdom refuses the link.
+  msg = configError(urdfVariant("noradius", with("<cylinder radius=\"0.02\" length=\"0.5\"/>", "<cylinder length=\"0.5\"/>"), block).rig);
+  EXPECT_NE(msg.find("leg1_rod"), std::string::npos) << msg;
+  // One leg without, the others with.
+  std::string t = reference;
+  {
+    // leg3's rod too, so that leg 3 has none.
+    const auto a = t.find("<link name=\"leg3_cyl\">");
+    const auto b = t.find("<link name=\"leg3_tip\"/>");
+    ASSERT_NE(a, std::string::npos);
+    t.replace(a, b - a, "<link name=\"leg3_cyl\"/>\n  <link name=\"leg3_rod\"/>\n  ");
+  }
+  msg = configError(urdfVariant("noleg3", t, block).rig);
+  EXPECT_NE(msg.find("'leg3_tip' has no <collision>"), std::string::npos) << msg;
+  // A plate cylinder not under the frame's origin.
+  msg = configError(urdfVariant("plate", with("<origin xyz=\"0 0 -0.02\" rpy=\"0 0 0\"/>", "<origin xyz=\"0 0 0.02\" rpy=\"0 0 0\"/>"), block).rig);
+  EXPECT_NE(msg.find("link 'top_link'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("origin (0, 0, -length/2)"), std::string::npos) << msg;
+  // No collision geometry and no key: the block must give the size.
+  std::string bare = reference;
+  for (auto a = bare.find("\">\n    <collision>"); a != std::string::npos; a = bare.find("\">\n    <collision>")) {
+    const auto end = bare.find("</link>", a);
+    bare.replace(a, end + 7 - a, "\"/>");
+  }
+  ASSERT_EQ(bare.find("<collision>"), std::string::npos);
+  msg = configError(urdfVariant("bare", bare, block).rig);
+  EXPECT_NE(msg.find("executive.safety.interference.leg_radius_m: not given"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("no <collision> for the legs"), std::string::npos) << msg;
+  msg = configError(urdfVariant("bare2", bare, "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.03, top_plate: {radius_m: 0.65}}\n").rig);
+  EXPECT_NE(msg.find("executive.safety.interference.top_plate.thickness_m: not given"), std::string::npos) << msg;
+  // The same URDF with every size given loads (the keys stand alone).
+  msg = configError(urdfVariant("bare3", bare,
+                                "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.03, top_plate: {radius_m: 0.65, thickness_m: 0.04},\n"
+                                "                   base_plate: {radius_m: 1.05, thickness_m: 0.05}}\n")
+                        .rig);
+  EXPECT_EQ(msg, "no error");
+}
+
 // Inside-tests of the primitives by hand (FCL's conventions: centred on the shape's frame, the
 // axis z; the cone's apex at +length/2), for the sweep's containment test.
 bool insidePrimitive(const contact::ShapeSpec& sh, const Vec3& p_in_parent, double tol) {

@@ -4,10 +4,12 @@
 /// model and the buses — real-time set-up, safety limits, homing and stopping moves, the tare,
 /// telemetry and commands. Units SI; forces in the active port frame A, torques about A's origin.
 
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "dockhil/contact/geometric_contact.h"
+#include "dockhil/model/stewart.h"
 
 namespace dockhil::config {
 
@@ -124,18 +126,29 @@ inline constexpr double kMaxRunS = 3600.0;
 /// rest; the bound keeps the sample counts derived from it (tare_s x sample rate) inside an int.
 inline constexpr double kMaxTareS = 60.0;
 
+/// Where an interference block finds the sizes it does not give: the platform URDF's collision
+/// geometry (model::PlatformCollision), loaded on first use by `load` (throws ConfigError). An
+/// empty `load`: no URDF, every size must be given.
+struct PlatformCollisionSource {
+  std::string urdf_path;  ///< for the errors
+  std::function<model::PlatformCollision()> load;
+};
+
 /// Reads the `executive:` section. Throws ConfigError naming file, line, key and expectation.
 /// Relative file names (interference.frame.urdf) resolve against base_dir; `geometric` is the
 /// contact's geometry when contact.model is geometric (null otherwise), which
-/// interference.mechanisms needs.
+/// interference.mechanisms needs; `platform` the URDF's collision geometry (readInterference).
 [[nodiscard]] ExecConfig readExecConfig(Reader section, const std::string& base_dir = {},
-                                        const contact::GeometricContactParams* geometric = nullptr);
+                                        const contact::GeometricContactParams* geometric = nullptr,
+                                        const PlatformCollisionSource& platform = {});
 
 /// Reads an interference block (executive.safety.interference, or a scenario file's
 /// `interference:`) into p's interference fields, replacing what they held: min_clearance_m,
-/// leg_radius_m, top_plate {radius_m, thickness_m, opening_radius_m?}, base_plate, frame?,
-/// mechanisms? (needs `geometric`). Throws ConfigError naming file, line and key.
+/// leg_radius_m?, top_plate? {radius_m?, thickness_m?, opening_radius_m?}, base_plate?
+/// {radius_m?, thickness_m?}, frame?, mechanisms? (needs `geometric`). A size not given comes
+/// from the platform URDF's `<collision>` of that part (`platform`); a key given overrides it.
+/// Throws ConfigError naming file, line and key (a size neither given nor in the URDF included).
 void readInterference(Reader block, const std::string& base_dir, const contact::GeometricContactParams* geometric,
-                      SafetyConfig& p);
+                      const PlatformCollisionSource& platform, SafetyConfig& p);
 
 }  // namespace dockhil::config

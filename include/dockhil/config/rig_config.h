@@ -93,6 +93,10 @@ struct RigConfig {
 /// Loads the platform URDF named in the config (GeometryError → ConfigError naming the key).
 [[nodiscard]] model::StewartGeometry loadPlatform(const RigConfig& cfg);
 
+/// The platform URDF's collision geometry as an interference block's source of the sizes it
+/// leaves out (readInterference); its load() throws ConfigError as loadPlatform does.
+[[nodiscard]] PlatformCollisionSource platformCollision(const RigConfig& cfg);
+
 /// Fills cfg.plant.A_in_base from the platform's home pose when platform.mated_at_home.
 void resolveMounting(RigConfig& cfg, const model::StewartGeometry& geometry);
 

@@ -30,12 +30,29 @@ struct LegGeometry {
   double max_velocity_mps = 0.0;
 };
 
+/// The platform's own collision geometry from the URDF's `<collision>` elements, for the
+/// interference check (exec/interference.h: each leg a capsule between its joint centres, the
+/// plates discs below their frames' z = 0 planes). A part without `<collision>` gives 0 there.
+/// What loadStewartUrdf accepts: on the leg links that carry the leg's axis as z (the
+/// prismatic joint's parent, the cylinder, and its child, the rod) cylinders centred on that
+/// axis (their largest radius is the capsule's; their lengths are within the capsule between
+/// the joint centres by construction of a leg and are not used); on the top and base links one
+/// cylinder each, its axis z, its origin (0, 0, −length/2): a plate of that radius and
+/// thickness under the frame's origin. Anything else on those links (a mesh, a box, an offset
+/// cylinder, a collision on the other leg links, legs with and without) is refused.
+struct PlatformCollision {
+  double leg_radius_m = 0.0;  ///< 0: the URDF's legs have no <collision>
+  double top_plate_radius_m = 0.0, top_plate_thickness_m = 0.0;    ///< 0: top link without
+  double base_plate_radius_m = 0.0, base_plate_thickness_m = 0.0;  ///< 0: base link without
+};
+
 /// Whole platform geometry.
 struct StewartGeometry {
   std::array<LegGeometry, kNumLegs> legs;
   Pose home_top_in_base;  ///< neutral pose (mid-stroke)
   std::string base_frame = "base_link";
   std::string top_frame = "top_link";
+  PlatformCollision collision;  ///< from the URDF (loadStewartUrdf)
 };
 
 /// A loop closure named in the config: the link at the end of a leg's prismatic stage whose
@@ -55,7 +72,7 @@ class GeometryError : public dockhil::Error {
 /// Loads the platform from a URDF tree (legs as U–prismatic–S chains: base → two revolute joints
 /// → prismatic → tip link; top plate attached to the base by a floating joint with fixed anchor
 /// links) and the six loop closures. Rejects links with two parents, missing limits, degenerate
-/// anchors. The home pose is the pose at which every leg sits at mid-stroke with the top level
+/// anchors, collision geometry it cannot take (PlatformCollision, naming the link). The home pose is the pose at which every leg sits at mid-stroke with the top level
 /// above the base (solved by forward kinematics). Not real-time safe.
 [[nodiscard]] StewartGeometry loadStewartUrdf(const std::string& urdf_path,
                                               const std::array<LoopClosure, kNumLegs>& closures);
