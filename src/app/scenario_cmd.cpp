@@ -13,6 +13,7 @@
 
 #include "app_common.h"
 #include "dockhil/hil/can_rig.h"
+#include "dockhil/contact/geometric_contact.h"
 #include "dockhil/validation/scenario.h"
 #include "dockhil/validation/scenario_multibody.h"
 
@@ -173,6 +174,11 @@ int runScenarioCommand(int argc, char** argv) {
   std::vector<validation::ScenarioResult> results;
   for (const std::string& file : o.files) {
     validation::ScenarioSpec spec = validation::loadScenario(file, o.overrides);
+    if (spec.cfg.plant.contact_model == model::ContactModel::kGeometric) {
+      const contact::GeometricContact probe(spec.cfg.plant.geometric);
+      if (const std::string note = contact::allocationNote(probe); !note.empty())
+        std::fprintf(stderr, "dockhil scenario %s: note: %s\n", file.c_str(), note.c_str());
+    }
     const model::StewartGeometry g = validation::resolveScenario(spec);
     const model::StewartKinematics kin(g);
     if (o.multibody) {

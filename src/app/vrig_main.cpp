@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "app_common.h"
+#include "dockhil/contact/geometric_contact.h"
 #include "dockhil/validation/scenario.h"
 #include "vrig_watch.h"
 #include "dockhil/config/rig_config.h"
@@ -342,6 +343,17 @@ int run(const Options& o) {
       std::printf("dockhil-vrig: rig case %zu: %s (fingerprint 0x%08x)\n", k, o.cases[k - 1].c_str(),
                   static_cast<unsigned>(fingerprints[k]));
     std::fflush(stdout);
+  }
+  // A contact geometry whose query allocates in the plant's step: said once per rig case.
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const config::RigConfig& c = cases[k]->cfg;
+    if (c.plant.contact_model != model::ContactModel::kGeometric) continue;
+    const contact::GeometricContact probe(c.plant.geometric);
+    if (const std::string note = contact::allocationNote(probe); !note.empty()) {
+      char which[32] = "";
+      if (cases.size() > 1) std::snprintf(which, sizeof which, " (rig case %zu)", k);
+      std::fprintf(stderr, "dockhil-vrig: note%s: %s\n", which, note.c_str());
+    }
   }
 
   struct sigaction sa{};

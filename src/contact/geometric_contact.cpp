@@ -437,6 +437,16 @@ std::vector<std::string> GeometricContact::allocatingPairs() const {
   return out;
 }
 
+std::string allocationNote(const GeometricContact& contact) {
+  const std::vector<std::string> pairs = contact.allocatingPairs();
+  if (pairs.empty()) return {};
+  std::string names;
+  for (const std::string& n : pairs) names += (names.empty() ? "" : ", ") + n;
+  return "the contact geometry is not allocation-free: " + names + (pairs.size() == 1 ? " goes" : " go") +
+         " through FCL's GJK/EPA, which allocates in the plant's step (the simulator's, not the executive's tick; "
+         "docs/scenarios.md \"Allocation\")";
+}
+
 SeriesBufferStability seriesBufferStability(const GeometricContactParams& params, double interval_s) {
   SeriesBufferStability out;
   const SeriesBuffer& b = params.active.buffer;

@@ -446,6 +446,7 @@ TEST(Contact, QueryIsAllocationFreeForClosedFormAndMeshSpherePairs) {
   p.law.stiffness = 1e8;
   GeometricContact gc(p);
   ASSERT_TRUE(gc.allocationFree());
+  EXPECT_EQ(allocationNote(gc), "");  // nothing to say at start-up
   Pose P;
   Twist tw;
   tw.linear_mps = Vec3(0.01, 0.0, -0.02);
@@ -481,6 +482,11 @@ TEST(Contact, GjkEpaPairsAllocateAndAreReported) {
   EXPECT_FALSE(gc.allocationFree());
   ASSERT_EQ(gc.allocatingPairs().size(), 1u);
   EXPECT_EQ(gc.allocatingPairs()[0], "active.post (cylinder) / passive.nose (cone)");
+  // The start-up note `dockhil scenario run` and dockhil-vrig print names the pair.
+  const std::string note = allocationNote(gc);
+  EXPECT_NE(note.find("not allocation-free: active.post (cylinder) / passive.nose (cone) goes through FCL's GJK/EPA"),
+            std::string::npos)
+      << note;
   Pose P;
   P.position_m = Vec3(0.0, 0.0, 0.09);
   testsupport::AllocationCounter allocations;

@@ -231,6 +231,12 @@ class GeometricContact {
   double motion_origin_s_ = 0.0;
 };
 
+/// The start-up note of a contact geometry whose query allocates (GeometricContact::
+/// allocatingPairs(): pairs through FCL's GJK/EPA): one line naming the pairs, for `dockhil
+/// scenario run` and dockhil-vrig to print; empty when every pair is allocation-free. The
+/// allocation is in the plant's step (the simulator's), not in the executive's tick.
+[[nodiscard]] std::string allocationNote(const GeometricContact& contact);
+
 /// The stability bound of a series buffer's explicit contact coupling (SeriesBuffer) for an
 /// evaluation interval h (the plant's sub-step). k_contact is the largest contact stiffness on the
 /// carried shapes (over every passive shape): a linear law's k; for Hertz and Hunt–Crossley the
