@@ -1,6 +1,9 @@
 #include "app_common.h"
 
 #include <cmath>
+#include <cstring>
+#include <cstdio>
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -245,4 +248,34 @@ std::vector<std::string> splitCase(const std::string& spec) {
   return out;
 }
 
+
+OutputFile::~OutputFile() {
+  if (opened_ && !committed_) {
+    out_.close();
+    std::remove((path_ + ".partial").c_str());
+  }
+}
+
+void OutputFile::open() {
+  if (path_.empty()) return;
+  const std::string partial = path_ + ".partial";
+  out_.open(partial);
+  if (!out_) throw UsageError("cannot write " + flag_ + " file '" + path_ + "': " + std::strerror(errno));
+  opened_ = true;
+}
+
+void OutputFile::write(const std::string& text) {
+  if (path_.empty()) return;
+  if (!(out_ << text).flush()) throw std::runtime_error("cannot write " + flag_ + " file '" + path_ + ".partial'");
+}
+
+void OutputFile::commit() {
+  if (path_.empty() || committed_) return;
+  out_.close();
+  if (!out_) throw std::runtime_error("cannot write " + flag_ + " file '" + path_ + ".partial'");
+  std::error_code ec;
+  std::filesystem::rename(path_ + ".partial", path_, ec);
+  if (ec) throw std::runtime_error("cannot rename '" + path_ + ".partial' to the " + flag_ + " file '" + path_ + "': " + ec.message());
+  committed_ = true;
+}
 }  // namespace dockhil::app

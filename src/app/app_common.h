@@ -5,8 +5,10 @@
 #include <cstdio>
 #include <exception>
 #include <memory>
+#include <fstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dockhil/config/rig_config.h"
@@ -62,6 +64,29 @@ std::string toolScript(const char* env_var, const char* file);
 std::string shellQuoted(const std::string& s);
 
 /// A configuration with its platform resolved.
+/// An output file (--json) written whole or not at all: open() creates PATH.partial (an
+/// unwritable place is a UsageError before any run), write() appends, commit() flushes, closes
+/// and renames it to PATH. Until commit() an existing PATH is left as it was, and the destructor
+/// removes the .partial: an error before the end (a bad configuration, a run that throws) never
+/// leaves a truncated or half-written PATH. No-op throughout when the path is empty.
+class OutputFile {
+ public:
+  OutputFile(std::string path, std::string flag) : path_(std::move(path)), flag_(std::move(flag)) {}
+  ~OutputFile();
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+  void open();                           ///< throws UsageError naming the flag and the path
+  void write(const std::string& text);   ///< throws std::runtime_error on a failed write
+  void commit();                         ///< throws std::runtime_error on a failed close or rename
+  [[nodiscard]] bool empty() const { return path_.empty(); }
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+ private:
+  std::string path_, flag_;
+  std::ofstream out_;
+  bool opened_ = false, committed_ = false;
+};
+
 struct LoadedRig {
   config::RigConfig cfg;
   model::StewartGeometry geometry;

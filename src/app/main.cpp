@@ -153,7 +153,8 @@ void printResult(const dockhil::validation::RunResult& r, const dockhil::config:
 }
 
 /// N runs over the sensor noise seeds: the spread of the metrics and their worst case.
-int runRepeat(const Options& o, const dockhil::config::RigConfig& cfg, const dockhil::model::StewartKinematics& kin) {
+int runRepeat(const Options& o, const dockhil::config::RigConfig& cfg, const dockhil::model::StewartKinematics& kin,
+              dockhil::app::OutputFile& json_out) {
   using namespace dockhil;
   std::vector<double> ef, er, r, wnc, ci_r, ci_w;
   nlohmann::json runs = nlohmann::json::array();
@@ -217,9 +218,7 @@ int runRepeat(const Options& o, const dockhil::config::RigConfig& cfg, const doc
   const bool passed = failed == 0 && w_ef <= cfg.validation.max_frequency_error && w_er <= cfg.validation.max_rebound_error;
   std::printf("  result (the worst case against the thresholds)  %s\n", passed ? "PASS" : "FAIL");
   if (!o.json.empty()) {
-    std::ofstream out(o.json);
-    if (!out) throw std::runtime_error("cannot write --json file '" + o.json + "'");
-    out << nlohmann::json{{"runs", runs},
+    json_out.write(nlohmann::json{{"runs", runs},
                           {"frequency_error", {{"mean", m_ef}, {"sd", s_ef}, {"worst", w_ef}}},
                           {"rebound_error", {{"mean", m_er}, {"sd", s_er}, {"worst", w_er}}},
                           {"rebound", {{"mean", m_r}, {"sd", s_r}}},
@@ -233,8 +232,9 @@ int runRepeat(const Options& o, const dockhil::config::RigConfig& cfg, const doc
                             {"frequency_error", ref.metrics.frequency_error},
                             {"failure", ref.failure}}},
                           {"inside_ci95", {{"rebound", r_inside}, {"wnc_radps", w_inside}, {"of", r.size()}}}}
-               .dump(2)
-        << "\n";
+                       .dump(2) +
+                   "\n");
+    json_out.commit();
   }
   return passed ? kExitPassed : kExitFailedThresholds;
 }
@@ -242,12 +242,9 @@ int runRepeat(const Options& o, const dockhil::config::RigConfig& cfg, const doc
 int runValidate(const Options& o) {
   using namespace dockhil;
   // The output file is opened before the run: a path that cannot be written is a usage error
-  // (exit 2), not a failure after the run.
-  std::ofstream json_out;
-  if (!o.json.empty()) {
-    json_out.open(o.json);
-    if (!json_out) throw UsageError("cannot write --json file '" + o.json + "': " + std::strerror(errno));
-  }
+  // (exit 2), not a failure after the run. Written whole or not at all (app::OutputFile).
+  dockhil::app::OutputFile json_out(o.json, "--json");
+  json_out.open();
   dockhil::app::LoadedRig loaded = dockhil::app::loadRig(o.config, o.overrides);
   config::RigConfig& cfg = loaded.cfg;
   const model::StewartKinematics& kin = *loaded.kin;
@@ -295,15 +292,14 @@ int runValidate(const Options& o) {
                 static_cast<unsigned long long>(can_rig.stats().unknown_frames));
     printResult(r, cfg);
     json = validation::toJson(r, cfg, o.series);
-    if (!o.json.empty() && !(json_out << json).flush()) {
-      throw std::runtime_error("cannot write --json file '" + o.json + "'");
-    }
+    json_out.write(json);
+    json_out.commit();
     if (r.rig_fault) return kExitRigFault;
     return r.passed ? kExitPassed : kExitFailedThresholds;
   }
   if (o.repeat > 0) {
     if (o.sweep) throw UsageError("--repeat and --sweep do not go together");
-    return runRepeat(o, cfg, kin);
+    return runRepeat(o, cfg, kin, json_out);
   }
   if (!o.sweep) {
     const auto r = validation::runValidation(cfg, kin, o.series && !o.json.empty());
@@ -344,9 +340,8 @@ int runValidate(const Options& o) {
                 " the e_f/e_r thresholds apply; at kp != 1 'PASS (sqrt kp)' means ratio within 2 %% and e_r\n"
                 " within its threshold.)\n");
   }
-  if (!o.json.empty() && !(json_out << json).flush()) {
-    throw std::runtime_error("cannot write --json file '" + o.json + "'");
-  }
+  json_out.write(json);
+  json_out.commit();
   return all_passed ? kExitPassed : kExitFailedThresholds;
 }
 

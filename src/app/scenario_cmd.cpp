@@ -113,10 +113,13 @@ void print(const validation::ScenarioResult& r) {
     return it == r.quantities.end() ? NAN : it->second;
   };
   std::printf("dockhil scenario %s: %s (%s) [%s]\n", r.id.c_str(), r.name.c_str(), r.source.c_str(), r.backend.c_str());
+  // The multibody reference has no executive and no stop: its run ends at capture + end_after_s
+  // or at the duration.
+  const char* until = r.backend == "multibody" ? "until the run's end" : "until the stop";
   if (r.captured) {
     std::printf("  captured             yes, at %.3f s\n", r.capture_time_s);
-    std::printf("  after capture        peak force %.1f N, torque %.1f N m about the port (until the stop)\n",
-                q("peak_force_after_capture_N"), q("peak_torque_after_capture_Nm"));
+    std::printf("  after capture        peak force %.1f N, torque %.1f N m about the port (%s)\n",
+                q("peak_force_after_capture_N"), q("peak_torque_after_capture_Nm"), until);
     if (r.quantities.count("peak_true_latch_force_N") != 0)
       std::printf("  latch (plant truth)  peak force %.1f N\n", q("peak_true_latch_force_N"));
   } else {
@@ -124,8 +127,8 @@ void print(const validation::ScenarioResult& r) {
   }
   std::printf("  peak contact force   %.1f N (lateral %.1f N, axial %.1f N)%s\n", q("peak_contact_force_N"),
               q("peak_lateral_force_N"), q("peak_axial_force_N"), r.captured ? " up to capture" : "");
-  std::printf("  whole run            peak contact force %.1f N (before and after capture, until the stop)\n",
-              q("peak_contact_force_whole_run_N"));
+  std::printf("  whole run            peak contact force %.1f N (before and after capture, %s)\n",
+              q("peak_contact_force_whole_run_N"), until);
   std::printf("  peak contact torque  %.1f N m about the active CoM, %.1f N m about the port\n", q("peak_contact_torque_Nm"),
               q("peak_torque_about_port_Nm"));
   std::printf("  peak buffer force    %.1f N (compression along the docking axis)\n", q("peak_buffer_force_N"));
@@ -171,11 +174,11 @@ int runScenarioCommand(int argc, char** argv) {
     if (ec) throw UsageError("--plot: cannot create directory '" + o.plot + "': " + ec.message());
     if (o.json.empty()) o.json = (std::filesystem::path(o.plot) / "scenarios.json").string();
   }
-  std::ofstream json_out;
-  if (!o.json.empty()) {
-    json_out.open(o.json);
-    if (!json_out) throw UsageError("cannot write --json file '" + o.json + "': " + std::strerror(errno));
-  }
+  // Written whole or not at all (app::OutputFile): an error before the end (a bad scenario file,
+  // a run that throws) leaves an existing FILE as it was; an unwritable place is refused before
+  // any run.
+  OutputFile json_out(o.json, "--json");
+  json_out.open();
   std::vector<validation::ScenarioResult> results;
   for (const std::string& file : o.files) {
     validation::ScenarioSpec spec = validation::loadScenario(file, o.overrides);
@@ -222,9 +225,9 @@ int runScenarioCommand(int argc, char** argv) {
     fault = fault || r.rig_fault;
     passed = passed && r.passed;
   }
-  if (!o.json.empty() && !(json_out << all.dump(2) << "\n").flush()) throw std::runtime_error("cannot write --json file '" + o.json + "'");
+  json_out.write(all.dump(2) + "\n");
+  json_out.commit();
   if (!o.plot.empty()) {
-    json_out.close();
     std::fflush(stdout);  // the results before the tool's lines
     const std::string cmd = "/usr/bin/python3 " + shellQuoted(plot_script) + " " + shellQuoted(o.json) + " " + shellQuoted(o.plot);
     if (std::system(cmd.c_str()) != 0) {

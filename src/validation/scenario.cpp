@@ -481,7 +481,7 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
         const std::filesystem::path beside = std::filesystem::path(dir) / (g.other + ".yaml");
         if (!std::filesystem::exists(beside) && !std::filesystem::exists(std::filesystem::path(dir) / (g.other + ".yml")))
           f.fail("greater_than", "'" + g.other + "' names no scenario file beside this one (" + beside.string() +
-                                     " does not exist; the partner is a scenario file's name without .yaml)");
+                                     " does not exist; the partner is a scenario file's name without .yaml: copy it beside this file, or drop the figure)");
       }
       if ((spec.figures.back().quantity == "captured" || spec.figures.back().quantity == "capture_time_s") &&
           !spec.capture.enabled) {
@@ -611,6 +611,12 @@ void judgeFigures(std::vector<ScenarioResult>& results) {
           break;
         case Figure::Kind::kGreaterThan: {
           const auto other = std::find_if(results.begin(), results.end(), [&](const ScenarioResult& x) { return x.id == f.other; });
+          if (other == results.end() && !o.available) {
+            // This run did not produce the value (e.g. no capture): a FAIL whatever the partner.
+            published = label + "> " + f.other + " (not run in this batch)";
+            o.passed = false;
+            break;
+          }
           if (other == results.end()) {
             o.judged = false;  // the partner did not run: NOT CHECKED (the figure's own value stays shown)
             published = label + "> " + f.other + " (not run in this batch)";
@@ -648,6 +654,9 @@ nlohmann::json toJsonValue(const ScenarioResult& r, bool with_series) {
                        {"passed", o.passed},
                        {"judged", o.judged},
                        {"limit_source", o.figure.dockhil_criterion ? "dockhil" : "published"},
+                       {"tolerance_source", o.figure.kind != Figure::Kind::kNear ? nlohmann::json()
+                                            : o.figure.dockhil_tolerance || o.figure.dockhil_criterion ? nlohmann::json("dockhil")
+                                                                                                       : nlohmann::json("published")},
                        {"reason", o.reason},
                        {"line", o.text}});
   }

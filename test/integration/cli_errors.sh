@@ -28,6 +28,18 @@ expect 2 "cannot open the configuration file" -- validate --config /nonexistent.
 expect 2 "expected one of \{none, lead, predict, lead\+predict\}" -- validate --set compensation.mode=smith
 expect 2 "configuration error: .*/: is a directory, expected a configuration file" -- validate --config "$(dirname "$bin")/"
 expect 2 "cannot write --json file '/missing/dir/x': No such file or directory" -- validate --json /missing/dir/x
+# An error before the end leaves an existing --json file as it was (written whole or not at all).
+keep=$(mktemp)
+echo '{"earlier": "results"}' >"$keep"
+expect 2 "has no key 'contact.stiff'" -- validate --json "$keep" --set contact.stiff=3
+expect 2 "contact.stiff" -- scenario run config/scenarios/seed001_condition1.yaml --json "$keep" --set contact.stiff=3
+if [ "$(cat "$keep")" = '{"earlier": "results"}' ] && [ ! -e "$keep.partial" ]; then
+  passes=$((passes + 1))
+else
+  echo "FAIL: the --json file was changed on an error: $(head -c 200 "$keep")"
+  fails=$((fails + 1))
+fi
+rm -f "$keep"
 expect 2 "executive.run_s: expected a number \[0, 3600\] s" -- validate --set executive.run_s=1e12
 expect 2 "can.heartbeat.drive_consumer_ms: 0 switches off.*can.heartbeat.allow_no_consumer: true" -- \
   validate --set can.heartbeat.drive_consumer_ms=0

@@ -431,6 +431,19 @@ TEST(Scenario, AComparisonWhosePartnerDidNotRunIsNotCheckedAndDoesNotDecide) {
   judgeFigures(both);
   EXPECT_TRUE(both[0].figures[0].passed) << both[0].figures[0].text;  // 290 > 200
   EXPECT_TRUE(both[0].passed);
+  // This run has no value (e.g. no capture for a capture time) and the partner did not run: a
+  // failure of this run's, not a comparison left open (review of session 9: it read NOT CHECKED
+  // and PASS alone, FAIL with the partner in the batch).
+  ScenarioResult none = oblique(290.0, 300.0);
+  none.quantities.clear();
+  none.figures.pop_back();
+  std::vector<ScenarioResult> missing{none};
+  judgeFigures(missing);
+  EXPECT_TRUE(missing[0].figures[0].judged);
+  EXPECT_FALSE(missing[0].figures[0].passed);
+  EXPECT_FALSE(missing[0].passed);
+  EXPECT_NE(missing[0].figures[0].text.find("n/a ("), std::string::npos) << missing[0].figures[0].text;
+  EXPECT_NE(missing[0].figures[0].text.find("FAIL"), std::string::npos) << missing[0].figures[0].text;
 }
 
 TEST(Scenario, InterferenceCheckStopsTheExecutiveNamingTheParts) {
