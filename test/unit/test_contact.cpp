@@ -268,15 +268,21 @@ TEST(Contact, FrontalThreeJawImpactIsSymmetric) {
   EXPECT_NEAR(f0, K * std::pow(2e-5, 1.5) * (1.0 + 0.5 * 0.05), 1e-6 * f0);
 }
 
-TEST(Contact, RegularisedCoulombFriction) {
+// A steel ball of 10 mm radius (its centre at `centre_in_P`) on a steel plate (solid z <= 0 in A),
+// a linear law of 1e5 N/m with regularised friction mu 0.4 at v_eps 1 mm/s.
+GeometricContactParams ballOnPlateWithFriction(const Vec3& centre_in_P) {
   GeometricContactParams p;
   p.active = {"plate", {halfspaceFacing(true)}, steel(), {}};
-  p.passive = {"ball", {sphere(0.01)}, steel(), {}};
+  p.passive = {"ball", {sphere(0.01, centre_in_P)}, steel(), {}};
   p.law.law = NormalLaw::kLinear;
   p.law.stiffness = 1e5;
   p.law.friction_mu = 0.4;
   p.law.friction_v_eps_mps = 1e-3;
-  GeometricContact gc(p);
+  return p;
+}
+
+TEST(Contact, RegularisedCoulombFriction) {
+  GeometricContact gc(ballOnPlateWithFriction(Vec3::Zero()));
   Pose P;
   P.position_m = Vec3(0.0, 0.0, 0.009);  // 1 mm deep: F_n = 100 N
   Twist tw;
@@ -300,14 +306,7 @@ TEST(Contact, SpinningPassiveDragsTheActiveAlongItsContactPointVelocity) {
   // hand: the ball's centre in A is (0, 0.1, 0.009), the contact point under it at (0, 0.1, z_c);
   // w = (0, 0, 2) rad/s gives w x r = (-0.2, 0, 0), plus P's own v = (0.05, 0, 0): the surface
   // slides at (-0.15, 0, 0) m/s (>> v_eps) and drags the active plate along -x with mu F_n.
-  GeometricContactParams p;
-  p.active = {"plate", {halfspaceFacing(true)}, steel(), {}};
-  p.passive = {"ball", {sphere(0.01, Vec3(0.1, 0.0, 0.0))}, steel(), {}};
-  p.law.law = NormalLaw::kLinear;
-  p.law.stiffness = 1e5;
-  p.law.friction_mu = 0.4;
-  p.law.friction_v_eps_mps = 1e-3;
-  GeometricContact gc(p);
+  GeometricContact gc(ballOnPlateWithFriction(Vec3(0.1, 0.0, 0.0)));
   Pose P;
   P.position_m = Vec3(0.0, 0.0, 0.009);  // 1 mm deep: F_n = 100 N
   P.orientation = Quat(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitZ()));
