@@ -1,3 +1,8 @@
+# Private, header-only: urdfdom's console messages captured during a parse (common/urdf_capture.h),
+# for the targets that parse URDF files (kinematics, contact). Never a PUBLIC dependency.
+add_library(dockhil_urdf_capture INTERFACE)
+target_include_directories(dockhil_urdf_capture INTERFACE ${PROJECT_SOURCE_DIR}/src)
+
 add_subdirectory(contact)
 add_subdirectory(model)
 add_subdirectory(config)

@@ -316,7 +316,7 @@ int run(const Options& o) {
   // its case when the rig has a case list.
   auto printCounters = [&](const char* what, const vrig::VirtualRig& r, std::size_t k) {
     const auto& s = r.stats();
-    char which[32] = "";
+    char which[48] = "";
     if (cases.size() > 1) std::snprintf(which, sizeof which, " (rig case %zu)", k);
     std::printf("dockhil-vrig: %s at rig time %.3f s%s: %llu rounds, %llu frames in, %llu F/T samples out, "
                 "%llu acks, %llu faults fired, %llu sends dropped\n",
@@ -351,7 +351,7 @@ int run(const Options& o) {
     if (c.plant.contact_model != model::ContactModel::kGeometric) continue;
     const contact::GeometricContact probe(c.plant.geometric);
     if (const std::string note = contact::allocationNote(probe); !note.empty()) {
-      char which[32] = "";
+      char which[48] = "";
       if (cases.size() > 1) std::snprintf(which, sizeof which, " (rig case %zu)", k);
       std::fprintf(stderr, "dockhil-vrig: note%s: %s\n", which, note.c_str());
     }

@@ -28,28 +28,34 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
   p.min_clearance_m = i.number("min_clearance_m", Range::nonNegative());
   // A size the block leaves out: the URDF's collision geometry of that part (loaded once).
   std::optional<model::PlatformCollision> urdf;
-  const auto size = [&](Reader& r, const std::string& key, double model::PlatformCollision::*field, const std::string& part) {
+  const auto size = [&](Reader& r, const std::string& key, double model::PlatformCollision::*field,
+                        std::string model::PlatformCollision::*error, const std::string& part) {
     if (r.has(key)) return r.number(key, Range::positive());
     if (!urdf) urdf = platform.load ? platform.load() : model::PlatformCollision{};
     const double v = (*urdf).*field;
+    if (const std::string& why = (*urdf).*error; !why.empty()) {
+      r.fail(key, "not given, and the platform URDF's <collision> for " + part + " cannot be taken: " + why + "; give " + key +
+                      " or mend the URDF (docs/safety.md)");
+    }
     if (!(v > 0.0)) {
       r.fail(key, "not given, and the platform URDF" + (platform.urdf_path.empty() ? std::string() : " (" + platform.urdf_path + ")") +
                       " has no <collision> for " + part + ": give " + key + " or the URDF's collision geometry (docs/safety.md)");
     }
     return v;
   };
-  p.leg_radius_m = size(i, "leg_radius_m", &model::PlatformCollision::leg_radius_m, "the legs (cylinders on their prismatic joints' links)");
+  p.leg_radius_m = size(i, "leg_radius_m", &model::PlatformCollision::leg_radius_m, &model::PlatformCollision::legs_error,
+                        "the legs (cylinders on their prismatic joints' links)");
   const auto plate = [&](const std::string& key, double model::PlatformCollision::*radius, double model::PlatformCollision::*thickness,
-                         const std::string& link, double* r_out, double* t_out) {
+                         std::string model::PlatformCollision::*error, const std::string& link, double* r_out, double* t_out) {
     if (!i.has(key)) {  // the whole plate from the URDF
-      (void)size(i, key, radius, "the " + key + " (a cylinder on " + link + ")");
+      (void)size(i, key, radius, error, "the " + key + " (a cylinder on " + link + ")");
       *r_out = (*urdf).*radius;
       *t_out = (*urdf).*thickness;
       return;
     }
     Reader t = i.child(key);
-    *r_out = size(t, "radius_m", radius, "the " + key + " (a cylinder on " + link + ")");
-    *t_out = size(t, "thickness_m", thickness, "the " + key + " (a cylinder on " + link + ")");
+    *r_out = size(t, "radius_m", radius, error, "the " + key + " (a cylinder on " + link + ")");
+    *t_out = size(t, "thickness_m", thickness, error, "the " + key + " (a cylinder on " + link + ")");
     if (key == "top_plate" && t.has("opening_radius_m")) {
       p.top_plate_opening_radius_m = t.number("opening_radius_m", Range::nonNegative());
       if (!(p.top_plate_opening_radius_m < *r_out))
@@ -57,10 +63,10 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
     }
     t.finish();
   };
-  plate("top_plate", &model::PlatformCollision::top_plate_radius_m, &model::PlatformCollision::top_plate_thickness_m, "the top link",
-        &p.top_plate_radius_m, &p.top_plate_thickness_m);
+  plate("top_plate", &model::PlatformCollision::top_plate_radius_m, &model::PlatformCollision::top_plate_thickness_m,
+        &model::PlatformCollision::top_plate_error, "the top link", &p.top_plate_radius_m, &p.top_plate_thickness_m);
   plate("base_plate", &model::PlatformCollision::base_plate_radius_m, &model::PlatformCollision::base_plate_thickness_m,
-        "the base link", &p.base_plate_radius_m, &p.base_plate_thickness_m);
+        &model::PlatformCollision::base_plate_error, "the base link", &p.base_plate_radius_m, &p.base_plate_thickness_m);
   if (i.has("frame")) {
     Reader f = i.child("frame");
     p.frame_shapes = readShapes(f, base_dir);

@@ -11,4 +11,4 @@ add_library(dockhil_contact geometric_contact.cpp mesh_io.cpp capture_latch.cpp 
 add_library(dockhil::contact ALIAS dockhil_contact)
 target_include_directories(dockhil_contact PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_include_directories(dockhil_contact SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
-target_link_libraries(dockhil_contact PUBLIC dockhil_types Eigen3::Eigen PRIVATE dockhil_contact_fcl ${urdfdom_LIBRARIES} dockhil_options)
+target_link_libraries(dockhil_contact PUBLIC dockhil_types Eigen3::Eigen PRIVATE dockhil_contact_fcl ${urdfdom_LIBRARIES} dockhil_urdf_capture dockhil_options)

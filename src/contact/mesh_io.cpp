@@ -10,6 +10,8 @@
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include "common/urdf_capture.h"
+
 #include "dockhil/contact/geometric_contact.h"
 
 namespace dockhil::contact {
@@ -146,8 +148,18 @@ std::vector<ShapeSpec> loadUrdfCollision(const std::string& urdf_path, const std
   std::ifstream f(urdf_path);
   if (!f) throw ContactError("cannot open URDF '" + urdf_path + "'");
   const std::string xml((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(xml);
-  if (!model) throw ContactError("URDF '" + urdf_path + "' does not parse");
+  // Captured: urdfdom drops a <collision> it cannot read (a cylinder without its radius) with an
+  // error message only, and a frame or mechanism part would vanish from the check unseen.
+  const urdf_capture::Parsed parsed = urdf_capture::parseUrdfCapturing(xml);
+  const urdf::ModelInterfaceSharedPtr& model = parsed.model;
+  if (!model) {
+    throw ContactError("URDF '" + urdf_path + "' does not parse" +
+                       (parsed.messages.empty() && parsed.exception_text.empty() ? std::string()
+                                                                                 : " (" + parsed.messages + parsed.exception_text + ")"));
+  }
+  if (parsed.errors)
+    throw ContactError("URDF '" + urdf_path + "': urdfdom reported errors and dropped what it could not read (" + parsed.messages +
+                       "); expected a URDF it reads whole");
   urdf::LinkConstSharedPtr link = model->getLink(link_name);
   if (!link) throw ContactError("URDF '" + urdf_path + "': no link '" + link_name + "'");
   if (link->collision_array.empty()) throw ContactError("URDF '" + urdf_path + "': link '" + link_name + "' has no <collision>");

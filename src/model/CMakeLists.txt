@@ -17,7 +17,7 @@ add_library(dockhil_kinematics stewart.cpp stewart_urdf.cpp)
 add_library(dockhil::kinematics ALIAS dockhil_kinematics)
 target_include_directories(dockhil_kinematics PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_include_directories(dockhil_kinematics SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
-target_link_libraries(dockhil_kinematics PUBLIC dockhil_types Eigen3::Eigen PRIVATE ${urdfdom_LIBRARIES} dockhil_options)
+target_link_libraries(dockhil_kinematics PUBLIC dockhil_types Eigen3::Eigen PRIVATE ${urdfdom_LIBRARIES} dockhil_urdf_capture dockhil_options)
 
 add_library(dockhil_compensation compensation.cpp online_trim.cpp lost_motion.cpp)
 add_library(dockhil::compensation ALIAS dockhil_compensation)

@@ -28,8 +28,9 @@
 #include <utility>
 #include <vector>
 
-#include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
+
+#include "common/urdf_capture.h"
 
 #include "dockhil/model/stewart.h"
 
@@ -164,27 +165,6 @@ std::vector<ScannedJoint> scanJoints(const std::string& xml) {
   }
   return joints;
 }
-
-/// Collects urdfdom's console messages so a parse failure can be reported in the exception.
-class CaptureHandler : public console_bridge::OutputHandler {
- public:
-  void log(const std::string& text, console_bridge::LogLevel level, const char* /*filename*/,
-           int /*line*/) override {
-    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) {
-      if (!text_.empty()) text_ += "; ";
-      text_ += text;
-    }
-    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) errors_ = true;
-  }
-  [[nodiscard]] const std::string& text() const { return text_; }
-  /// urdfdom logged an error (it may still return a model: a <collision> it cannot read, e.g. a
-  /// cylinder without its radius, is dropped from the link with an error message only).
-  [[nodiscard]] bool errors() const { return errors_; }
-
- private:
-  std::string text_;
-  bool errors_ = false;
-};
 
 Isometry toIsometry(const urdf::Pose& pose) {
   double x = 0.0;
@@ -442,25 +422,16 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   // --- Parse with urdfdom, capturing its diagnostics ------------------------------------------
   urdf::ModelInterfaceSharedPtr model;
   {
-    CaptureHandler capture;
-    console_bridge::OutputHandler* previous = console_bridge::getOutputHandler();
-    console_bridge::useOutputHandler(&capture);
-    std::string exception_text;
-    try {
-      model = urdf::parseURDF(xml);
-    } catch (const std::exception& e) {
-      exception_text = e.what();
-      model.reset();
-    }
-    console_bridge::useOutputHandler(previous);
+    const urdf_capture::Parsed parsed = urdf_capture::parseUrdfCapturing(xml);
+    model = parsed.model;
     if (!model) {
-      std::string why = capture.text();
-      if (!exception_text.empty()) why += (why.empty() ? "" : "; ") + exception_text;
+      std::string why = parsed.messages;
+      if (!parsed.exception_text.empty()) why += (why.empty() ? "" : "; ") + parsed.exception_text;
       rep.fail("urdfdom could not parse the file (" + (why.empty() ? std::string("no details") : why) +
                "); expected a valid URDF tree");
     }
-    if (capture.errors()) {
-      rep.fail("urdfdom reported errors and dropped what it could not read (" + capture.text() +
+    if (parsed.errors) {
+      rep.fail("urdfdom reported errors and dropped what it could not read (" + parsed.messages +
                "); expected a URDF it reads whole");
     }
   }
@@ -595,8 +566,9 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
     }
 
     // The leg's collision geometry (PlatformCollision): cylinders on the axis, on the prismatic
-    // joint's two links only.
-    {
+    // joint's two links only. What cannot be taken is noted (legs_error), not refused: only an
+    // interference check that takes the legs' radius from the URDF needs it.
+    try {
       bool any = false;
       for (const std::string* name : {&u1.child_link_name, &tip.child_link_name}) {
         const urdf::LinkConstSharedPtr l = model->getLink(*name);
@@ -614,6 +586,9 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
         }
       }
       legs_with_collision.push_back(any ? slide.parent_link_name : std::string());
+    } catch (const GeometryError& e) {
+      if (geometry.collision.legs_error.empty()) geometry.collision.legs_error = e.what();
+      legs_with_collision.push_back(slide.parent_link_name);  // counted as with: the error says why
     }
 
     LegGeometry& leg = geometry.legs[i];
@@ -639,15 +614,25 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   checkAnchorSet(base_anchors, u1_names, "base", rep);
   checkAnchorSet(top_anchors, anchor_names, "top", rep);
   // The legs' collision geometry: all six legs or none.
-  for (std::size_t i = 0; i < kNumLegs; ++i) {
-    if (geometry.collision.leg_radius_m > 0.0 && legs_with_collision[i].empty()) {
+  PlatformCollision& pc = geometry.collision;
+  for (std::size_t i = 0; i < kNumLegs && pc.legs_error.empty(); ++i) {
+    if (pc.leg_radius_m > 0.0 && legs_with_collision[i].empty()) {
       const auto with = std::find_if(legs_with_collision.begin(), legs_with_collision.end(), [](const std::string& n) { return !n.empty(); });
-      rep.fail("leg chain to '" + closures[i].leg_tip_link + "' has no <collision> while '" + *with +
-               "' has; expected the collision geometry of all six legs or of none");
+      pc.legs_error = urdf_path + ": leg chain to '" + closures[i].leg_tip_link + "' has no <collision> while '" + *with +
+                      "' has; expected the collision geometry of all six legs or of none";
     }
   }
-  readPlate(*model->getLink(base), &geometry.collision.base_plate_radius_m, &geometry.collision.base_plate_thickness_m, rep);
-  readPlate(*top_link, &geometry.collision.top_plate_radius_m, &geometry.collision.top_plate_thickness_m, rep);
+  if (!pc.legs_error.empty()) pc.leg_radius_m = 0.0;
+  const auto plate = [&](const urdf::Link& link, double* radius, double* thickness, std::string* error) {
+    try {
+      readPlate(link, radius, thickness, rep);
+    } catch (const GeometryError& e) {
+      *error = e.what();
+      *radius = *thickness = 0.0;
+    }
+  };
+  plate(*model->getLink(base), &pc.base_plate_radius_m, &pc.base_plate_thickness_m, &pc.base_plate_error);
+  plate(*top_link, &pc.top_plate_radius_m, &pc.top_plate_thickness_m, &pc.top_plate_error);
 
   // --- Home pose: every leg at mid-stroke --------------------------------------------------------
   LegVector mid;

@@ -522,6 +522,24 @@ TEST(Contact, LoadersReadStlObjAndUrdfCollision) {
   EXPECT_NEAR(shapes[2].length_m, 0.2, 1e-15);
   EXPECT_THROW((void)loadUrdfCollision(urdf, "nope"), ContactError);
   std::filesystem::remove(urdf);
+  // A cylinder without its radius: urdfdom drops that <collision> with an error message only and
+  // returns the link with the others; the loader refuses the file instead of losing a part of a
+  // frame or mechanism unseen (review, session 9: the frame's post vanished from the check).
+  const std::string bad = tempFile("mech_bad.urdf", R"(<?xml version="1.0"?>
+<robot name="m">
+  <link name="posts">
+    <collision name="post_a"><origin xyz="0.5 0 1" rpy="0 0 0"/><geometry><cylinder radius="0.05" length="2"/></geometry></collision>
+    <collision name="post_b"><origin xyz="-0.5 0 1" rpy="0 0 0"/><geometry><cylinder length="2"/></geometry></collision>
+  </link>
+</robot>)");
+  try {
+    (void)loadUrdfCollision(bad, "posts");
+    ADD_FAILURE() << "a <collision> urdfdom dropped was not refused";
+  } catch (const ContactError& e) {
+    EXPECT_NE(std::string(e.what()).find("urdfdom reported errors"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("mech_bad.urdf"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(bad);
 }
 
 TEST(Contact, BadGeometryAndLawsAreRefusedWithTheirNames) {

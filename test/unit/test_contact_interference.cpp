@@ -828,9 +828,16 @@ TEST(Interference, CollisionGeometryTheCheckCannotTakeIsRefusedNamingTheLink) {
   std::string msg = configError(urdfVariant("mesh", with(housing3, "<link name=\"leg3_cyl\">\n    <collision>\n      <origin xyz=\"0 0 0.5\" rpy=\"0 0 0\"/>\n"
                                                                   "      <geometry><mesh filename=\"housing.stl\"/></geometry>"),
                                             block).rig);
-  EXPECT_NE(msg.find("platform.urdf"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("link 'leg3_cyl'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("mesh.urdf: link 'leg3_cyl'"), std::string::npos) << msg;  // the URDF file and the link
   EXPECT_NE(msg.find("is a mesh"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("interference.leg_radius_m: not given"), std::string::npos) << msg;  // refused where it is taken
+  // The same URDF is the platform's for everything else (review, session 9: it had refused the
+  // platform itself): with no interference check, and with the legs' radius given, it loads.
+  const std::string mesh_urdf = with(housing3, "<link name=\"leg3_cyl\">\n    <collision>\n      <origin xyz=\"0 0 0.5\" rpy=\"0 0 0\"/>\n"
+                                               "      <geometry><mesh filename=\"housing.stl\"/></geometry>");
+  EXPECT_EQ(configError(urdfVariant("mesh_nocheck", mesh_urdf, "").rig), "no error");
+  EXPECT_EQ(configError(urdfVariant("mesh_keyed", mesh_urdf, "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.03}\n").rig),
+            "no error");
   // A cylinder off the leg's axis.
   msg = configError(urdfVariant("offset", with(housing3, "<link name=\"leg3_cyl\">\n    <collision>\n      <origin xyz=\"0.1 0 0.5\" rpy=\"0 0 0\"/>\n"
                                                          "      <geometry><cylinder radius=\"0.03\" length=\"1.02451445487\"/></geometry>"),

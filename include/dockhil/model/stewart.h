@@ -41,9 +41,13 @@ struct LegGeometry {
 /// thickness under the frame's origin. Anything else on those links (a mesh, a box, an offset
 /// cylinder, a collision on the other leg links, legs with and without) is refused.
 struct PlatformCollision {
-  double leg_radius_m = 0.0;  ///< 0: the URDF's legs have no <collision>
-  double top_plate_radius_m = 0.0, top_plate_thickness_m = 0.0;    ///< 0: top link without
-  double base_plate_radius_m = 0.0, base_plate_thickness_m = 0.0;  ///< 0: base link without
+  double leg_radius_m = 0.0;  ///< 0: the URDF's legs have no <collision> (or legs_error)
+  double top_plate_radius_m = 0.0, top_plate_thickness_m = 0.0;    ///< 0: top link without (or top_plate_error)
+  double base_plate_radius_m = 0.0, base_plate_thickness_m = 0.0;  ///< 0: base link without (or base_plate_error)
+  /// Why a part's <collision> cannot be taken (a mesh, a cylinder off the axis, ...), naming the
+  /// file and the link; "" when it can or there is none. Not an error of the platform: only the
+  /// interference check that would take that part's size from the URDF refuses it.
+  std::string legs_error, top_plate_error, base_plate_error;
 };
 
 /// Whole platform geometry.
@@ -72,7 +76,8 @@ class GeometryError : public dockhil::Error {
 /// Loads the platform from a URDF tree (legs as U–prismatic–S chains: base → two revolute joints
 /// → prismatic → tip link; top plate attached to the base by a floating joint with fixed anchor
 /// links) and the six loop closures. Rejects links with two parents, missing limits, degenerate
-/// anchors, collision geometry it cannot take (PlatformCollision, naming the link). The home pose is the pose at which every leg sits at mid-stroke with the top level
+/// anchors. Collision geometry it cannot take is not refused here but noted per part
+/// (PlatformCollision's *_error, naming the link) for the interference check that would use it. The home pose is the pose at which every leg sits at mid-stroke with the top level
 /// above the base (solved by forward kinematics). Not real-time safe.
 [[nodiscard]] StewartGeometry loadStewartUrdf(const std::string& urdf_path,
                                               const std::array<LoopClosure, kNumLegs>& closures);
