@@ -107,7 +107,7 @@ std::array<double, 3> rpy(const model::Quat& q) {
 class ScenarioSink final : public exec::TelemetrySink {
  public:
   ScenarioSink(const ScenarioSpec& spec, bool series, const model::Plant* truth, ScenarioResult& r)
-      : spec_(spec), series_(series), truth_(truth), r_(r) {
+      : dwell_(spec.capture.dwell_s), spec_(spec), series_(series), truth_(truth), r_(r) {
     // From B1 to A, in A: the port's position in the body, rotated into A.
     const Pose& port = spec.cfg.active.port_in_body;
     com_to_port_in_A_ = port.orientation.conjugate() * port.position_m;
@@ -161,9 +161,20 @@ class ScenarioSink final : public exec::TelemetrySink {
     const Vec3 v(s.spacecraft.rel_linear_mps[0], s.spacecraft.rel_linear_mps[1], s.spacecraft.rel_linear_mps[2]);
     const Vec3 w(s.spacecraft.rel_angular_radps[0], s.spacecraft.rel_angular_radps[1], s.spacecraft.rel_angular_radps[2]);
     const CaptureSpec& c = spec_.capture;
-    if (c.enabled && !r_.captured && (Pose{p, q} * c.point_in_P - c.point_in_A).norm() <= c.radius_m) {
-      r_.captured = true;
-      r_.capture_time_s = t;
+    // The capture (CaptureDwell): with dwell_s, the ticks of a stay after its first are held
+    // apart until the stay decides whether they are the approach's (it broke off) or the
+    // capture's (it lasted dwell_s; the capture time is its start).
+    bool pending = false;
+    if (c.enabled && !r_.captured) {
+      const CaptureDwell::Step step = dwell_.update(t, (Pose{p, q} * c.point_in_P - c.point_in_A).norm() <= c.radius_m);
+      if (step == CaptureDwell::Step::kCaptured) {
+        r_.captured = true;
+        r_.capture_time_s = dwell_.captureTime();
+        foldPending(kForceAfterCapture, kTorqueAfterCapture);
+      } else if (step == CaptureDwell::Step::kBroken) {
+        foldPending(kContactForce, kTrueContactForce);
+      }
+      pending = step == CaptureDwell::Step::kStaying && t > dwell_.stayStart();
     }
     if (r_.captured && !stop_requested_ && ex_ != nullptr && t >= r_.capture_time_s + c.end_after_s) {
       ex_->requestStop(false);  // captured (and a latch released): end the run
@@ -180,7 +191,19 @@ class ScenarioSink final : public exec::TelemetrySink {
     // the docking, the matching-surface impact included).
     peak(kContactForceWholeRun, f.norm());
     // The figures cover the approach up to capture (the latch takes over then) or the whole run.
-    if (!r_.captured || t <= r_.capture_time_s) {
+    if (pending) {
+      // A stay not yet dwell_s long: the tick's values wait for both outcomes.
+      pend(kContactForce, f.norm());
+      pend(kLateralForce, f.head<2>().norm());
+      pend(kAxialForce, std::abs(f.z()));
+      pend(kBufferForce, std::max(0.0, -f.z()));
+      pend(kContactTorque, tau_com.norm());
+      pend(kTorqueAboutPort, tau_A.norm());
+      pend(kBufferTorque, tau_A.norm());
+      if (truth_ != nullptr) pend(kTrueContactForce, truth_->trueWrenchOnActive().force_N.norm());
+      pend(kForceAfterCapture, f.norm());
+      pend(kTorqueAfterCapture, tau_A.norm());
+    } else if (!r_.captured || t <= r_.capture_time_s) {
       peak(kContactForce, f.norm());
       peak(kLateralForce, f.head<2>().norm());
       peak(kAxialForce, std::abs(f.z()));
@@ -271,6 +294,8 @@ class ScenarioSink final : public exec::TelemetrySink {
   void attach(exec::Executive* ex) { ex_ = ex; }
 
   void finish() {
+    // A stay still shorter than dwell_s when the run ended: no capture, its ticks the approach's.
+    if (!r_.captured) foldPending(kContactForce, kTrueContactForce);
     auto& q = r_.quantities;
     // The peaks (0 when no running tick came); the plant's true force only when it was seen.
     for (int i = 0; i < kNumPeaks; ++i) {
@@ -314,8 +339,23 @@ class ScenarioSink final : public exec::TelemetrySink {
     peaks_[i] = peak_seen_[i] ? std::max(peaks_[i], v) : v;
     peak_seen_[i] = true;
   }
+  // A tick of a stay that has not yet lasted capture.dwell_s.
+  void pend(Peak i, double v) {
+    pending_[i] = pending_seen_[i] ? std::max(pending_[i], v) : v;
+    pending_seen_[i] = true;
+  }
+  // The stay decided: its held ticks go to the peaks first..last (the approach's or the
+  // capture's); the others are dropped, and nothing is held any more.
+  void foldPending(Peak first, Peak last) {
+    for (int i = first; i <= last; ++i)
+      if (pending_seen_[i]) peak(static_cast<Peak>(i), pending_[i]);
+    pending_seen_.fill(false);
+  }
   std::array<double, kNumPeaks> peaks_{};
   std::array<bool, kNumPeaks> peak_seen_{};
+  std::array<double, kNumPeaks> pending_{};
+  std::array<bool, kNumPeaks> pending_seen_{};
+  CaptureDwell dwell_;
 
   const ScenarioSpec& spec_;
   bool series_;
@@ -335,6 +375,26 @@ class ScenarioSink final : public exec::TelemetrySink {
 };
 
 }  // namespace
+
+CaptureDwell::Step CaptureDwell::update(double t, bool inside) noexcept {
+  if (captured_) return Step::kHeld;
+  if (!inside) {
+    if (!staying_) return Step::kOutside;
+    staying_ = false;
+    return Step::kBroken;
+  }
+  if (!staying_) {
+    staying_ = true;
+    start_ = t;
+  }
+  // 1 ns below dwell_s: a stay of exactly dwell_s between samples whose times carry rounding.
+  if (t - start_ >= dwell_s_ - 1e-9) {
+    captured_ = true;
+    staying_ = false;
+    return Step::kCaptured;
+  }
+  return Step::kStaying;
+}
 
 ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string>& overrides) {
   auto doc = std::make_shared<const config::Document>(config::loadDocument(path));
@@ -442,6 +502,24 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
     spec.capture.point_in_P = c.vec3("point_in_P");
     spec.capture.radius_m = c.number("radius_m", Range::positive());
     spec.capture.end_after_s = c.numberOr("end_after_s", 0.05, Range::closed(0.0, 600.0));
+    // The dwell (optional, 0: the first sample within the radius): the capture counts once the
+    // points have stayed within radius_m for dwell_s, at the stay's start.
+    spec.capture.dwell_s = c.numberOr("dwell_s", 0.0, Range::nonNegative());
+    if (spec.capture.dwell_s > 0.0) {
+      if (spec.capture.dwell_s >= cfg.scenario.duration_s)
+        c.fail("dwell_s", "a stay of " + fmt(spec.capture.dwell_s) + " s cannot be completed within the run's duration_s " +
+                              fmt(cfg.scenario.duration_s) + " s: expected dwell_s below duration_s");
+      if (spec.capture.end_after_s < spec.capture.dwell_s)
+        c.fail("dwell_s", "capture.end_after_s " + fmt(spec.capture.end_after_s) + " s" +
+                              (c.has("end_after_s") ? "" : " (the default)") + " is below dwell_s " +
+                              fmt(spec.capture.dwell_s) +
+                              " s: the run ends end_after_s after the capture's start, and the capture is known only "
+                              "once the stay has lasted dwell_s; expected end_after_s >= dwell_s");
+      if (c.has("release_after_s") || c.has("latch"))
+        c.fail("dwell_s", "a dwell cannot be combined with a latch (capture.latch, release_after_s): the plant's latch "
+                          "closes at the first sample within radius_m and then holds the points there, so every touch "
+                          "would become a stay of any length; use dwell_s 0 with a latch");
+    }
     // The latch (optional): it closes at capture in the plant (the in-process plant and the
     // virtual rig), holds for release_after_s and opens before the executive's stop.
     if (c.has("release_after_s") || c.has("latch")) {

@@ -32,6 +32,22 @@ struct Peaks {
   double after_force = 0, after_torque = 0, latch = 0;
   double whole = 0;  ///< |F| over the whole run, before and after capture
   bool after_seen = false;
+  // Fold another's approach peaks (to_after false) or its after-capture ones (true) into these.
+  void fold(const Peaks& o, bool to_after) {
+    if (to_after) {
+      if (!o.after_seen) return;
+      after_force = std::max(after_force, o.after_force);
+      after_torque = std::max(after_torque, o.after_torque);
+      after_seen = true;
+      return;
+    }
+    contact = std::max(contact, o.contact);
+    lateral = std::max(lateral, o.lateral);
+    axial = std::max(axial, o.axial);
+    buffer = std::max(buffer, o.buffer);
+    torque_com = std::max(torque_com, o.torque_com);
+    torque_port = std::max(torque_port, o.torque_port);
+  }
 };
 
 // One run at one contact sub-step.
@@ -66,6 +82,8 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
   double t_end = cfg.scenario.duration_s;
   const double period = mp.max_step_s;
   Peaks pk;
+  Peaks pending;  // a stay's sub-steps while it is shorter than capture.dwell_s
+  CaptureDwell dwell(c.dwell_s);
   auto& ser = r.series;
   double next_record = 0.0;
   Vec3 period_peak_f = Vec3::Zero(), period_peak_t = Vec3::Zero();
@@ -106,26 +124,41 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
         period_peak_t = tau_A;
       }
       pk.whole = std::max(pk.whole, f.norm());
-      const bool before_capture = !r.captured;
-      if (before_capture) {
-        pk.contact = std::max(pk.contact, f.norm());
-        pk.lateral = std::max(pk.lateral, f.head<2>().norm());
-        pk.axial = std::max(pk.axial, std::abs(f.z()));
-        pk.buffer = std::max(pk.buffer, std::max(0.0, -f.z()));
-        pk.torque_com = std::max(pk.torque_com, (tau_A + com_to_port_in_A.cross(f)).norm());
-        pk.torque_port = std::max(pk.torque_port, tau_A.norm());
-      } else {
-        pk.after_force = std::max(pk.after_force, f.norm());
-        pk.after_torque = std::max(pk.after_torque, tau_A.norm());
-        pk.after_seen = true;
+      // The sub-step's load belongs to the approach up to the capture's sample, after it to the
+      // capture; within a stay not yet dwell_s long it waits (pending) for the stay's outcome.
+      Peaks* into = r.captured ? nullptr : &pk;
+      const model::RelativeState rel = m.relative();
+      if (c.enabled && !r.captured) {
+        const CaptureDwell::Step step = dwell.update(t, (rel.P_in_A * c.point_in_P - c.point_in_A).norm() <= c.radius_m);
+        if (step == CaptureDwell::Step::kCaptured) {
+          r.captured = true;
+          r.capture_time_s = dwell.captureTime();
+          t_end = std::min(t_run, r.capture_time_s + c.end_after_s);
+          pk.fold(pending, true);
+          pending = Peaks{};
+          if (t > r.capture_time_s) into = nullptr;  // the dwell's last sample: the capture's
+        } else if (step == CaptureDwell::Step::kBroken) {
+          pk.fold(pending, false);
+          pending = Peaks{};
+        } else if (step == CaptureDwell::Step::kStaying && t > dwell.stayStart()) {
+          into = &pending;
+        }
+      }
+      if (into != nullptr) {
+        into->contact = std::max(into->contact, f.norm());
+        into->lateral = std::max(into->lateral, f.head<2>().norm());
+        into->axial = std::max(into->axial, std::abs(f.z()));
+        into->buffer = std::max(into->buffer, std::max(0.0, -f.z()));
+        into->torque_com = std::max(into->torque_com, (tau_A + com_to_port_in_A.cross(f)).norm());
+        into->torque_port = std::max(into->torque_port, tau_A.norm());
+      }
+      if (into == nullptr || into == &pending) {
+        Peaks& held = into == nullptr ? pk : pending;
+        held.after_force = std::max(held.after_force, f.norm());
+        held.after_torque = std::max(held.after_torque, tau_A.norm());
+        held.after_seen = true;
       }
       pk.latch = std::max(pk.latch, m.latchState().force_on_active_N.norm());
-      const model::RelativeState rel = m.relative();
-      if (c.enabled && !r.captured && (rel.P_in_A * c.point_in_P - c.point_in_A).norm() <= c.radius_m) {
-        r.captured = true;
-        r.capture_time_s = t;
-        t_end = std::min(t_run, t + c.end_after_s);
-      }
       if (t >= next_record - 1e-12) {
         if (record_series) record(t);
         next_record += period;
@@ -135,6 +168,8 @@ ScenarioResult runOnce(const ScenarioSpec& spec, const MultibodyOptions& o, doub
     r.failure = e.what();
     r.rig_fault = true;
   }
+  // A stay still shorter than dwell_s at the run's end: no capture, its sub-steps the approach's.
+  if (!r.captured) pk.fold(pending, false);
   // The run's end between two period boundaries (a capture's end_after_s): its last state too.
   if (record_series && !ser.t_s.empty() && m.time() > ser.t_s.back() + 1e-12) record(m.time());
   auto& q = r.quantities;

@@ -14,6 +14,7 @@ dockhil_add_test(NAME test_compliant_mount SOURCES test_compliant_mount.cpp LIBS
 dockhil_add_test(NAME test_contact_plant SOURCES test_contact_plant.cpp LIBS dockhil::plant LABELS unit)
 # Scenario files (loading, figures) and the runner against the seed-002 validation run.
 dockhil_add_test(NAME test_contact_scenario SOURCES test_contact_scenario.cpp LIBS dockhil::validation LABELS unit)
+dockhil_add_test(NAME test_capture_dwell SOURCES test_capture_dwell.cpp LIBS dockhil::validation LABELS unit ALLOC_COUNTER)
 dockhil_add_test(NAME test_stop_phases SOURCES test_stop_phases.cpp LIBS dockhil::validation LABELS unit)
 # Interference check of commanded poses (FCL capsules and cylinders) in the safety monitor.
 dockhil_add_test(NAME test_contact_interference SOURCES test_contact_interference.cpp LIBS dockhil::exec dockhil::validation ALLOC_COUNTER LABELS unit)

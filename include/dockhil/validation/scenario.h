@@ -27,18 +27,55 @@
 namespace dockhil::validation {
 
 /// Capture: the point fixed in A comes within radius_m of the point fixed in P (e.g. the probe
-/// tip in the latch behind the cone's throat, the jaws' grip point at the passive fitting).
+/// tip in the latch behind the cone's throat, the jaws' grip point at the passive fitting), and
+/// with dwell_s > 0 stays within it for dwell_s (CaptureDwell).
 struct CaptureSpec {
   bool enabled = false;
   model::Vec3 point_in_A = model::Vec3::Zero();
   model::Vec3 point_in_P = model::Vec3::Zero();
   double radius_m = 0.0;
+  /// How long the points must stay within radius_m, continuously, for the capture to count (s,
+  /// >= 0; 0: the first sample within it). The capture time is the start of that stay.
+  double dwell_s = 0.0;
   /// The run ends this long after capture with the executive's safe stop (its smooth return
   /// home).
   double end_after_s = 0.05;
   /// With a latch (capture.latch, model::PlantParams::latch): its hold time, < end_after_s, so
   /// that it is open before the stop; 0 without one.
   double release_after_s = 0.0;
+};
+
+/// The capture test on time, shared by the executive's runs (one sample per loop tick) and the
+/// rig-less reference (one per sub-step, of varying length): a stay begins at the first sample
+/// with the points within the radius and ends at the first sample without; the capture counts
+/// at the first sample of a stay that is dwell_s (less 1 ns, the samples' rounding) or more after
+/// the stay's first sample, and its time is that first sample's. With dwell_s 0 it is the first
+/// sample within the radius. Real-time safe (no allocation).
+class CaptureDwell {
+ public:
+  /// What one sample did.
+  enum class Step {
+    kOutside,   ///< not captured, the points outside the radius (no stay)
+    kStaying,   ///< within the radius, the stay not yet dwell_s long
+    kBroken,    ///< the points left the radius before dwell_s: the stay is over, no capture
+    kCaptured,  ///< this sample completed the dwell: captured, at the stay's start
+    kHeld,      ///< captured before this sample (whatever the points do now)
+  };
+  explicit CaptureDwell(double dwell_s) noexcept : dwell_s_(dwell_s) {}
+  /// One sample at time t (s, non-decreasing): whether the points are within the radius.
+  Step update(double t, bool inside) noexcept;
+  [[nodiscard]] bool captured() const noexcept { return captured_; }
+  /// The start of the stay in progress (or of the one that captured).
+  [[nodiscard]] double stayStart() const noexcept { return start_; }
+  [[nodiscard]] bool staying() const noexcept { return staying_; }
+  /// The capture time: the start of the stay that lasted dwell_s (valid once captured()).
+  [[nodiscard]] double captureTime() const noexcept { return start_; }
+
+ private:
+  double dwell_s_;
+  double start_ = 0.0;
+  bool staying_ = false;
+  bool captured_ = false;
 };
 
 /// One published figure: `quantity` (a key of ScenarioResult::quantities) compared as stated.
