@@ -58,6 +58,11 @@ capture:
   point_in_A: [0.0, 0.0, 0.0]
   point_in_P: [0.0, 0.0, 0.0]
   radius_m: 0.002
+  # Held, not passing (seed 000 §4.2: "the docking is completed"): P must stay within the 2 mm
+  # for dwell_s, the capture timed at the stay's start. A body at the seed's closing speed (the
+  # jaws' 0.01 m/s) that rebounds without being held spends 2 x 2 mm / 0.01 m/s = 0.4 s within
+  # the radius; 0.5 s is longer than such a pass (docs/scenarios.md).
+  dwell_s: 0.5
   end_after_s: 0.5
 # The interference check of the run (the keys of executive.safety.interference; docs/safety.md):
 # the legs, the plates and both mechanisms (`mechanisms: true`: the jaws hanging from the frame,

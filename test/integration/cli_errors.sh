@@ -160,8 +160,9 @@ expect_not_checked() {
 }
 expect_not_checked
 # Whose limit a figure is: dockhil's own criterion and dockhil's tolerance print as such
-# (seed 000 on the rig-less reference, 0.2 s; exit 1: figures fail).
-expect 1 "final_angle_deg: dockhil's criterion <= 0.5, dockhil [0-9.]+  \[seed 000" -- \
+# (seed 000 on the rig-less reference; the frontal run, captured with its dwell and its angle
+# corrected, passes: exit 0, 6 s; the oblique's figures fail: exit 1, 0.2 s).
+expect 0 "final_angle_deg: dockhil's criterion <= 0.5, dockhil [0-9.e+-]+  \[seed 000" -- \
   scenario run config/scenarios/seed000_frontal.yaml --backend multibody --no-series
 expect 1 "peak_contact_force_whole_run_N: published 280, tolerance \+- 25 % \(dockhil's\), dockhil [0-9.]+  \[seed 000" -- \
   scenario run config/scenarios/seed000_oblique.yaml --backend multibody --no-series

@@ -912,7 +912,8 @@ TEST(Scenario, TheWholeRunsPeakIncludesTheImpactAfterCapture) {
                    std::max(q.at("peak_contact_force_N"), q.at("peak_force_after_capture_N")));
   EXPECT_NEAR(q.at("peak_force_after_capture_N"), after, 1e-9 * after);
   EXPECT_LE(before, q.at("peak_contact_force_N") * (1.0 + 1e-12));
-  // The matching-surface impact after capture is the docking's largest: the approach's peak misses it.
+  // The jaws' clamp at their end of stroke, after the (dwelt) capture, is the docking's largest
+  // load: the approach's peak misses it.
   EXPECT_GT(after, 1.2 * before);
   EXPECT_DOUBLE_EQ(q.at("peak_contact_force_whole_run_N"), after);
   // The same quantity through the executive (in process, seed 001 condition 2: captured, then
