@@ -892,7 +892,10 @@ TEST(Scenario, AnAssemblysInertiaNeedsItsKey) {
 // is the run's own series (the rig-less reference records, per period, the sub-steps' largest
 // load): its largest |F| over the whole run, and over the ticks up to and after capture.
 TEST(Scenario, TheWholeRunsPeakIncludesTheImpactAfterCapture) {
-  const ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_frontal.yaml");
+  ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_frontal.yaml");
+  // The capture on the first sample within the radius (the file's dwell_s off): the pass at
+  // 2.999 s, before the matching surface's impact; a 0.2 s run instead of the dwell's 6 s.
+  spec.capture.dwell_s = 0.0;
   const ScenarioResult r = runScenarioMultibody(spec, {}, true);
   ASSERT_TRUE(r.failure.empty()) << r.failure;
   ASSERT_TRUE(r.captured);
@@ -912,8 +915,7 @@ TEST(Scenario, TheWholeRunsPeakIncludesTheImpactAfterCapture) {
                    std::max(q.at("peak_contact_force_N"), q.at("peak_force_after_capture_N")));
   EXPECT_NEAR(q.at("peak_force_after_capture_N"), after, 1e-9 * after);
   EXPECT_LE(before, q.at("peak_contact_force_N") * (1.0 + 1e-12));
-  // The jaws' clamp at their end of stroke, after the (dwelt) capture, is the docking's largest
-  // load: the approach's peak misses it.
+  // The matching-surface impact after capture is the docking's largest: the approach's peak misses it.
   EXPECT_GT(after, 1.2 * before);
   EXPECT_DOUBLE_EQ(q.at("peak_contact_force_whole_run_N"), after);
   // The same quantity through the executive (in process, seed 001 condition 2: captured, then
