@@ -726,6 +726,53 @@ TEST(VirtualRigScenario, ALatchedCaptureReleasedBeforeTheStopEndsInDoneOverCanAs
   EXPECT_EQ(l.force_on_active_N, model::Vec3::Zero());
 }
 
+// A capture that must be held (capture.dwell_s) over CAN: the capture test is the runner's, on
+// the executive's records, so the CAN run decides as the in-process run does. The seed-002
+// geometry: P's undamped rebound stays within 2 mm for 0.5217 s by hand (test_capture_dwell):
+// a dwell 20 ms shorter captures at the stay's start (0.3 s), one 25 ms longer does not.
+TEST(VirtualRigScenario, ACaptureDwellDecidesOverCanAsInProcess) {
+  for (const double dwell : {0.5017, 0.5467}) {
+    char tail[200];
+    std::snprintf(tail, sizeof tail,
+                  "capture: {point_in_A: [0, 0, 0], point_in_P: [0, 0, 0], radius_m: 0.002, dwell_s: %.4f, "
+                  "end_after_s: %.4f}\n",
+                  dwell, dwell);
+    const std::string file = writeSeed002GeometryScenario("dwell", "a dwell", tail);
+    ASSERT_FALSE(file.empty());
+    validation::ScenarioSpec spec = validation::loadScenario(file);
+    const model::StewartGeometry g = validation::resolveScenario(spec);
+    const model::StewartKinematics kin(g);
+    const validation::ScenarioResult in_process = validation::runScenario(spec, kin, false);
+    ScenarioOverCan bench(spec, kin);
+    const validation::ScenarioResult over_can = bench.run();
+    std::remove(file.c_str());
+    const bool held = dwell < 0.52;
+    for (const auto* r : {&in_process, &over_can}) {
+      EXPECT_TRUE(r->failure.empty()) << r->backend << ": " << r->failure;
+      EXPECT_EQ(r->final_state, "done") << r->backend;
+      EXPECT_EQ(r->captured, held) << r->backend << " dwell " << dwell;
+    }
+    const auto q = [](const validation::ScenarioResult& r, const char* k) { return r.quantities.at(k); };
+    if (held) {
+      EXPECT_NEAR(in_process.capture_time_s, 0.3, 1.5e-3);
+      EXPECT_NEAR(over_can.capture_time_s, in_process.capture_time_s, 1e-9);
+      // The impact (0.5 s) within the dwell: after the capture's start on both.
+      EXPECT_GT(q(in_process, "peak_force_after_capture_N"), 30.0);
+      EXPECT_NEAR(q(over_can, "peak_force_after_capture_N"), q(in_process, "peak_force_after_capture_N"),
+                  1e-9 * q(in_process, "peak_force_after_capture_N"));
+      EXPECT_LT(q(over_can, "peak_contact_force_N"), 1.0);
+    } else {
+      // The stay broke off: the impact is the approach's on both.
+      EXPECT_GT(q(in_process, "peak_contact_force_N"), 30.0);
+      EXPECT_NEAR(q(over_can, "peak_contact_force_N"), q(in_process, "peak_contact_force_N"),
+                  1e-9 * q(in_process, "peak_contact_force_N"));
+    }
+    // The same plant and drive model on both rigs, lockstep: the same run (1e-9, as vcan_scenarios).
+    for (const char* k : {"peak_contact_force_N", "peak_contact_force_whole_run_N", "final_offset_m"})
+      EXPECT_NEAR(q(over_can, k), q(in_process, k), 1e-9 * std::max(1e-3, std::abs(q(in_process, k)))) << k;
+  }
+}
+
 // A compliant mount's contact force beyond the sensor's range (the mount's stability check's
 // assumption, here an 8 N range against the first touch of the 10 kg mounted face at 10 mm/s,
 // v sqrt(k_c m) = 10 N, before the soft mount (1e4 N/m along z) passes it to the sensor): the
