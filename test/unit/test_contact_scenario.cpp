@@ -892,7 +892,10 @@ TEST(Scenario, AnAssemblysInertiaNeedsItsKey) {
 // is the run's own series (the rig-less reference records, per period, the sub-steps' largest
 // load): its largest |F| over the whole run, and over the ticks up to and after capture.
 TEST(Scenario, TheWholeRunsPeakIncludesTheImpactAfterCapture) {
-  const ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_frontal.yaml");
+  ScenarioSpec spec = loadScenario(std::string(DOCKHIL_SOURCE_DIR) + "/config/scenarios/seed000_frontal.yaml");
+  // The capture on the first sample within the radius (the file's dwell_s off): the pass at
+  // 2.999 s, before the matching surface's impact; a 0.2 s run instead of the dwell's 6 s.
+  spec.capture.dwell_s = 0.0;
   const ScenarioResult r = runScenarioMultibody(spec, {}, true);
   ASSERT_TRUE(r.failure.empty()) << r.failure;
   ASSERT_TRUE(r.captured);
