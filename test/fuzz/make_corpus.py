@@ -331,7 +331,15 @@ def urdf():
     c.add("reference_no_comments", small)
     c.add("two_parents", small.replace('<child link="top_anchor1"/>', '<child link="leg1_tip"/>', 1))
     c.add("missing_limit", re.sub(r'(<joint name="leg2_slide".*?)<limit[^>]*/>', r"\1", small, count=1, flags=re.S))
-    c.add("no_top_link", small.replace('<link name="top_link"/>', ""))
+    # The top link as an element (with its <collision> since session 9) removed, whatever it holds.
+    c.add("no_top_link", re.sub(r'<link name="top_link"(/>|>.*?</link>)', "", small, count=1, flags=re.S))
+    # The collision geometry the loader reads and refuses (PlatformCollision): a mesh housing, a
+    # cylinder without its radius (urdfdom drops it with an error), a plate not under its frame.
+    c.add("collision_mesh_leg", re.sub(r'(<link name="leg3_cyl">.*?<geometry>)<cylinder[^>]*/>', r'\1<mesh filename="h.stl"/>',
+                                       small, count=1, flags=re.S))
+    c.add("collision_no_radius", re.sub(r'(<link name="leg1_rod">.*?)<cylinder radius="[^"]*"', r"\1<cylinder", small,
+                                        count=1, flags=re.S))
+    c.add("collision_plate_above", re.sub(r'(<link name="top_link">.*?<origin xyz="0 0 )-', r"\1", small, count=1, flags=re.S))
     c.add("top_fixed_not_floating", small.replace('name="top_floating" type="floating"', 'name="top_floating" type="fixed"'))
     c.add("slide_revolute", small.replace('name="leg3_slide" type="prismatic"', 'name="leg3_slide" type="revolute"'))
     c.add("parallel_axes", re.sub(r'(<joint name="leg1_u2".*?<axis xyz=")0 1 0', r"\g<1>1 0 0", small, count=1, flags=re.S))
