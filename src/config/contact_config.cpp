@@ -23,7 +23,7 @@ std::string resolve(const std::string& base_dir, const std::string& file) {
   return std::filesystem::path(file).is_absolute() ? file : (std::filesystem::path(base_dir) / file).string();
 }
 
-ShapeSpec readShape(Reader s, const std::string& base_dir) {
+ShapeSpec readShape(Reader s, const std::string& base_dir, const std::string& curvature_unused) {
   ShapeSpec out;
   out.name = s.string("name");
   const std::string type = s.choice("type", {"sphere", "box", "cylinder", "cone", "capsule", "halfspace", "mesh", "cone_shell"});
@@ -57,6 +57,9 @@ ShapeSpec readShape(Reader s, const std::string& base_dir) {
     out.length_m = s.number("length_m", Range::positive());
     out.segments = static_cast<int>(s.has("segments") ? s.integer("segments", Range::closed(8, 4096)) : 64);
   }
+  // Acts only through Hertz's K from the radii (seed 000 eq. 13), as the material does.
+  if (!curvature_unused.empty() && s.has("curvature_radius_m"))
+    s.fail("curvature_radius_m", "not used by " + curvature_unused + ": remove it");
   out.curvature_radius_m = s.numberOr("curvature_radius_m", 0.0, Range::nonNegative());
   if (s.has("motion")) {
     Reader m = s.child("motion");
@@ -71,7 +74,7 @@ ShapeSpec readShape(Reader s, const std::string& base_dir) {
 
 }  // namespace
 
-std::vector<ShapeSpec> readShapes(Reader& r, const std::string& base_dir) {
+std::vector<ShapeSpec> readShapes(Reader& r, const std::string& base_dir, const std::string& curvature_unused) {
   std::vector<ShapeSpec> out;
   if (r.has("urdf")) {
     const std::string urdf = resolve(base_dir, r.string("urdf"));
@@ -83,7 +86,7 @@ std::vector<ShapeSpec> readShapes(Reader& r, const std::string& base_dir) {
     }
   }
   if (r.has("shapes")) {
-    for (auto& s : r.sequenceOfMaps("shapes")) out.push_back(readShape(s, base_dir));
+    for (auto& s : r.sequenceOfMaps("shapes")) out.push_back(readShape(s, base_dir, curvature_unused));
   }
   if (out.empty()) r.fail("", "no shapes (give shapes, or urdf and link)");
   return out;
@@ -113,7 +116,9 @@ contact::MechanismSpec readMechanism(Reader r, const std::string& base_dir, cons
     r.fail("material", "not used by " + use.law +
                            " (only a hertz or hunt_crossley law without a stiffness takes K from the materials): remove it");
   }
-  m.shapes = readShapes(r, base_dir);
+  m.shapes = readShapes(r, base_dir,
+                        use.required ? std::string()
+                                     : use.law + " (only a hertz or hunt_crossley law without a stiffness takes K from the radii)");
   if (r.has("buffer")) {
     // A compliant element in series between shapes and the body (contact::SeriesBuffer).
     Reader b = r.child("buffer");

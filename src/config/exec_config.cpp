@@ -69,7 +69,7 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
         &model::PlatformCollision::base_plate_error, "the base link", &p.base_plate_radius_m, &p.base_plate_thickness_m);
   if (i.has("frame")) {
     Reader f = i.child("frame");
-    p.frame_shapes = readShapes(f, base_dir);
+    p.frame_shapes = readShapes(f, base_dir, "the interference check (a frame part's distance, no contact law)");
     for (const auto& shape : p.frame_shapes) {
       if (!interferenceShape(shape)) {
         f.fail("", "shape '" + shape.name + "' is a " + contact::toString(shape.type) +

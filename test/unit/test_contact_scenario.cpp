@@ -258,6 +258,18 @@ TEST(Scenario, AMechanismsMaterialIsRequiredWhereTheLawUsesItAndRefusedElsewhere
   // And without them a linear or stiff Hertz law loads (the materials' defaults never act).
   (void)loadScenario(scenario("bare_linear.yaml", "{type: linear, stiffness_N_per_m: 1.0e5}", "m_face_bare.yaml", "m_ball_bare.yaml"));
   (void)loadScenario(scenario("bare_hertz_k.yaml", "{type: hertz, stiffness: 1.0e9}", "m_face_bare.yaml", "m_ball_bare.yaml"));
+  // A shape's curvature_radius_m likewise acts only through eq. 13's K (review, session 9):
+  // refused under a linear law at the shape's line, naming the key; read under a Hertz law
+  // without a stiffness, where it replaces the sphere's own radius in K.
+  write("m_ball_curved.yaml", "name: ball\n" + mat +
+                                  "shapes: [{name: ball, type: sphere, radius_m: 0.05, curvature_radius_m: 0.2, pose: {position_m: [0, 0, 0.05]}}]\n");
+  write("m_ball_curved_bare.yaml",
+        "name: ball\nshapes: [{name: ball, type: sphere, radius_m: 0.05, curvature_radius_m: 0.2, pose: {position_m: [0, 0, 0.05]}}]\n");
+  msg = expectConfigError(scenario("curv_linear.yaml", "{type: linear, stiffness_N_per_m: 1.0e5}", "m_face_bare.yaml", "m_ball_curved_bare.yaml"));
+  EXPECT_NE(msg.find("m_ball_curved_bare.yaml:2:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("curvature_radius_m: not used by the linear law"), std::string::npos) << msg;
+  const ScenarioSpec curved = loadScenario(scenario("curv_hertz.yaml", "{type: hertz}", "m_face.yaml", "m_ball_curved.yaml"));
+  EXPECT_EQ(curved.cfg.plant.geometric.passive.shapes.at(0).curvature_radius_m, 0.2);
 }
 
 TEST(Scenario, BadKeysAreRefusedWithFileLineAndKey) {

@@ -23,8 +23,10 @@ namespace dockhil::config {
 
 /// Reads the shapes of a mapping with optional `urdf` + `link` (the link's `<collision>`
 /// elements) and `shapes` (inline, as a mechanism's); at least one shape. Other keys are left to
-/// the caller.
-[[nodiscard]] std::vector<contact::ShapeSpec> readShapes(Reader& r, const std::string& base_dir);
+/// the caller. `curvature_unused` non-empty: a shape's `curvature_radius_m` does not act there
+/// (it acts only through Hertz's K from the radii) and is refused, the text naming what ignores it.
+[[nodiscard]] std::vector<contact::ShapeSpec> readShapes(Reader& r, const std::string& base_dir,
+                                                         const std::string& curvature_unused = {});
 
 /// Whether the contact law reads the mechanisms' `material`: only a hertz or hunt_crossley law
 /// without a `stiffness` does (K from the two materials, seed 000 eq. 13).
