@@ -7,6 +7,19 @@
 
 namespace dockhil::exec {
 
+InterferenceConfig interferenceSizes(const config::SafetyConfig& cfg) {
+  InterferenceConfig ic;
+  ic.enabled = true;
+  ic.min_clearance_m = cfg.min_clearance_m;
+  ic.leg_radius_m = cfg.leg_radius_m;
+  ic.top_plate_radius_m = cfg.top_plate_radius_m;
+  ic.top_plate_thickness_m = cfg.top_plate_thickness_m;
+  ic.top_plate_opening_radius_m = cfg.top_plate_opening_radius_m;
+  ic.base_plate_radius_m = cfg.base_plate_radius_m;
+  ic.base_plate_thickness_m = cfg.base_plate_thickness_m;
+  return ic;
+}
+
 const char* toString(FaultCause cause) {
   switch (cause) {
     case FaultCause::kNone: return "none";
@@ -50,15 +63,7 @@ SafetyMonitor::SafetyMonitor(const config::SafetyConfig& cfg, const model::Stewa
   }
   v_max_ = v > 0.0 ? v : urdf_v;
   if (cfg.interference) {
-    InterferenceConfig ic;
-    ic.enabled = true;
-    ic.min_clearance_m = cfg.min_clearance_m;
-    ic.leg_radius_m = cfg.leg_radius_m;
-    ic.top_plate_radius_m = cfg.top_plate_radius_m;
-    ic.top_plate_thickness_m = cfg.top_plate_thickness_m;
-    ic.top_plate_opening_radius_m = cfg.top_plate_opening_radius_m;
-    ic.base_plate_radius_m = cfg.base_plate_radius_m;
-    ic.base_plate_thickness_m = cfg.base_plate_thickness_m;
+    InterferenceConfig ic = interferenceSizes(cfg);
     for (const auto& shape : cfg.frame_shapes) ic.parts.push_back({"frame." + shape.name, shape, false, false});
     if (cfg.interference_mechanisms) {
       if (mechanisms.active == nullptr || mechanisms.passive == nullptr) {

@@ -742,18 +742,6 @@ UrdfVariant urdfVariant(const std::string& name, const std::string& urdf_text, c
   std::ofstream(v.rig) << rig;
   return v;
 }
-// The check as the safety monitor builds it from the configuration's sizes.
-InterferenceConfig checkOf(const config::SafetyConfig& s) {
-  InterferenceConfig c;
-  c.enabled = true;
-  c.min_clearance_m = s.min_clearance_m;
-  c.leg_radius_m = s.leg_radius_m;
-  c.top_plate_radius_m = s.top_plate_radius_m;
-  c.top_plate_thickness_m = s.top_plate_thickness_m;
-  c.base_plate_radius_m = s.base_plate_radius_m;
-  c.base_plate_thickness_m = s.base_plate_thickness_m;
-  return c;
-}
 std::string configError(const std::string& rig) {
   try {
     const config::RigConfig cfg = config::loadRigConfig(rig);
@@ -790,7 +778,7 @@ TEST(Interference, SizesLeftOutComeFromTheUrdfsCollisionGeometryAndAKeyOverrides
   EXPECT_EQ(s.top_plate_radius_m, 0.7);
   EXPECT_EQ(s.top_plate_thickness_m, 0.06);
   EXPECT_EQ(s.base_plate_radius_m, 1.05);
-  InterferenceCheck check(checkOf(s), g);
+  InterferenceCheck check(exec::interferenceSizes(s), g);  // the sizes as the safety monitor takes them
   // By hand: the legs' axes' segment distance less two 45 mm radii, and the 60 mm top plate's
   // underside above the base plate's top face (z = 0) at the pose's height.
   for (const Pose& top : {g.home_top_in_base, yawed(0.4, 0.9), yawed(-0.3, 0.16)}) {
@@ -806,7 +794,7 @@ TEST(Interference, SizesLeftOutComeFromTheUrdfsCollisionGeometryAndAKeyOverrides
   EXPECT_EQ(co.executive.safety.leg_radius_m, 0.025);
   EXPECT_EQ(co.executive.safety.top_plate_radius_m, 0.7);
   EXPECT_EQ(co.executive.safety.top_plate_thickness_m, 0.01);
-  InterferenceCheck overridden(checkOf(co.executive.safety), g);
+  InterferenceCheck overridden(exec::interferenceSizes(co.executive.safety), g);
   const Pose low = yawed(-0.3, 0.16);
   const Reference legs = legReference(g, low, 0.025);
   EXPECT_NEAR(overridden.check(low).clearance_m, std::max(0.0, std::min(legs.clearance, 0.16 - 0.01)), 1e-6);

@@ -82,6 +82,11 @@ struct MountedMechanisms {
   model::Pose P_in_top;
 };
 
+/// The interference check's sizes as the configuration gives them (executive.safety.interference:
+/// enabled, min_clearance_m, the legs' radius, the plates and the top plate's opening), without
+/// parts: the frame and mechanism shapes SafetyMonitor adds. Not real-time safe (start-up).
+[[nodiscard]] InterferenceConfig interferenceSizes(const config::SafetyConfig& cfg);
+
 class SafetyMonitor {
  public:
   /// Builds the interference check when cfg.interference (its frame shapes, and the mechanisms
