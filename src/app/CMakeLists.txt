@@ -5,7 +5,7 @@
 # checkout path goes into a program.
 file(RELATIVE_PATH dockhil_bindir_to_configdir "${CMAKE_INSTALL_FULL_BINDIR}" "${DOCKHIL_INSTALL_FULL_CONFIGDIR}")
 add_library(dockhil_app_common STATIC app_common.cpp)
-target_link_libraries(dockhil_app_common PUBLIC dockhil_config dockhil_io dockhil_model PRIVATE dockhil_options)
+target_link_libraries(dockhil_app_common PUBLIC dockhil_config dockhil_io dockhil_model dockhil_contact PRIVATE dockhil_options)
 target_compile_definitions(dockhil_app_common PRIVATE
                            DOCKHIL_INSTALLED_CONFIG="${DOCKHIL_INSTALL_FULL_CONFIGDIR}/validation.yaml"
                            DOCKHIL_BINDIR_TO_CONFIGDIR="${dockhil_bindir_to_configdir}")

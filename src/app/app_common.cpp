@@ -1,5 +1,7 @@
 #include "app_common.h"
 
+#include "dockhil/contact/geometric_contact.h"
+
 #include <cmath>
 #include <cstring>
 #include <cstdio>
@@ -175,6 +177,24 @@ LoadedRig loadRig(const std::string& path, const std::vector<std::string>& overr
   config::resolveMounting(r.cfg, r.geometry);
   r.kin = std::make_unique<model::StewartKinematics>(r.geometry);
   return r;
+}
+
+std::vector<std::string> startupNotes(const config::RigConfig& cfg, const model::StewartGeometry& geometry,
+                                      bool contact_here) {
+  std::vector<std::string> notes;
+  if (std::string n = config::uncheckedCollisionNote(cfg, geometry); !n.empty()) notes.push_back(std::move(n));
+  if (contact_here && cfg.plant.contact_model == model::ContactModel::kGeometric) {
+    const contact::GeometricContact probe(cfg.plant.geometric);
+    if (std::string n = contact::allocationNote(probe); !n.empty()) notes.push_back(std::move(n));
+  }
+  return notes;
+}
+
+void printStartupNotes(const char* prog, const config::RigConfig& cfg, const model::StewartGeometry& geometry,
+                       bool contact_here, const std::string& which) {
+  for (const std::string& n : startupNotes(cfg, geometry, contact_here)) {
+    std::fprintf(stderr, "%s: note%s: %s\n", prog, which.empty() ? "" : (" (" + which + ")").c_str(), n.c_str());
+  }
 }
 
 Buses openBuses(const config::RigConfig& cfg) {

@@ -95,6 +95,17 @@ struct LoadedRig {
 /// Loads resolveConfig(path) (so "" means the default lookup).
 LoadedRig loadRig(const std::string& path, const std::vector<std::string>& overrides);
 
+/// The start-up notes of a run, in order: the platform URDF's <collision> that the interference
+/// check does not take (config::uncheckedCollisionNote) and, when `contact_here` (the run builds
+/// the plant, so its contact, in this process), a geometric contact whose query allocates in the
+/// plant's step (contact::allocationNote). Empty when there is nothing to say.
+[[nodiscard]] std::vector<std::string> startupNotes(const config::RigConfig& cfg, const model::StewartGeometry& geometry,
+                                                    bool contact_here);
+/// Prints startupNotes() on stderr, one line each: "PROG: note: TEXT" ("PROG: note (WHICH): TEXT"
+/// with `which`). Call it once per loaded configuration, at start-up.
+void printStartupNotes(const char* prog, const config::RigConfig& cfg, const model::StewartGeometry& geometry,
+                       bool contact_here, const std::string& which = "");
+
 /// The KEY=VALUE overrides of one `--case KEY=VALUE[;KEY=VALUE...]` (dockhil calibrate, dockhil-vrig).
 [[nodiscard]] std::vector<std::string> splitCase(const std::string& spec);
 

@@ -76,7 +76,10 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
       throw config::ConfigError("--case '" + spec + "': " + e.what());
     }
   }
-  for (std::size_t i = 0; i < rigs.size(); ++i) cases.push_back({case_specs[i], &rigs[i].cfg, rigs[i].kin.get()});
+  for (std::size_t i = 0; i < rigs.size(); ++i) {
+    cases.push_back({case_specs[i], &rigs[i].cfg, rigs[i].kin.get()});
+    printStartupNotes("dockhil calibrate", rigs[i].cfg, rigs[i].geometry, !can, "--case '" + case_specs[i] + "'");
+  }
   const config::RigConfig& cfg = base.cfg;
   // Over CAN each case's rig-side parameters are the rig's: every session asks the rig for its
   // case and goes on only when the rig confirms it (a virtual rig from its --case list).
@@ -266,6 +269,7 @@ int runCalibrateCommand(int argc, char** argv) {
     throw UsageError("--tune-transition needs --case (it tunes one transition over several cases)");
   LoadedRig loaded = loadRig(config, overrides);
   const config::RigConfig& cfg = loaded.cfg;
+  printStartupNotes("dockhil calibrate", cfg, loaded.geometry, !can);
   o.repeats = repeats > 0 ? repeats : validation::defaultCalibrationRepeats(cfg);
   if (can) {
     if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (needed for --backend can)");

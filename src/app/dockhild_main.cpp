@@ -246,6 +246,8 @@ int run(const Options& o) {
   if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (the daemon needs its buses)");
   if (!cfg.executive.present) throw config::ConfigError(cfg.file + ": no executive: section");
   const model::StewartGeometry& geometry = loaded.geometry;
+  // The daemon drives the rig over CAN: no plant, so no contact geometry, in this process.
+  app::printStartupNotes("dockhild", cfg, geometry, false);
   const model::StewartKinematics& kin = *loaded.kin;
   // A bad key, rig id or state directory, or a corrupt counter file, is refused before the
   // buses are touched.

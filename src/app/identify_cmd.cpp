@@ -214,6 +214,7 @@ int runIdentifyCommand(int argc, char** argv) {
   IdentifyCli o = parse(argc, argv);
   LoadedRig loaded = loadRig(o.config, o.overrides);
   const config::RigConfig& cfg = loaded.cfg;
+  printStartupNotes("dockhil identify", cfg, loaded.geometry, !o.can);
   if (o.amplitude_contact) {
     // The experiment's own figures (the spacecraft masses, the spring device's nominal stiffness,
     // the approach speed), not the platform's: the relative displacement amplitude of the bounce.

@@ -247,6 +247,8 @@ int runValidate(const Options& o) {
   json_out.open();
   dockhil::app::LoadedRig loaded = dockhil::app::loadRig(o.config, o.overrides);
   config::RigConfig& cfg = loaded.cfg;
+  // Once, before any run (--repeat and --sweep run the one configuration many times).
+  dockhil::app::printStartupNotes("dockhil validate", cfg, loaded.geometry, !o.can);
   const model::StewartKinematics& kin = *loaded.kin;
 
   std::string json;

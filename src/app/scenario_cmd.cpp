@@ -182,12 +182,9 @@ int runScenarioCommand(int argc, char** argv) {
   std::vector<validation::ScenarioResult> results;
   for (const std::string& file : o.files) {
     validation::ScenarioSpec spec = validation::loadScenario(file, o.overrides);
-    if (spec.cfg.plant.contact_model == model::ContactModel::kGeometric) {
-      const contact::GeometricContact probe(spec.cfg.plant.geometric);
-      if (const std::string note = contact::allocationNote(probe); !note.empty())
-        std::fprintf(stderr, "dockhil scenario %s: note: %s\n", file.c_str(), note.c_str());
-    }
     const model::StewartGeometry g = validation::resolveScenario(spec);
+    // In process and rig-less the plant's contact is built here; over CAN dockhil-vrig says it.
+    printStartupNotes(("dockhil scenario " + file).c_str(), spec.cfg, g, !o.can);
     const model::StewartKinematics kin(g);
     if (o.multibody) {
       validation::MultibodyOptions mo;

@@ -345,16 +345,11 @@ int run(const Options& o) {
                   static_cast<unsigned>(fingerprints[k]));
     std::fflush(stdout);
   }
-  // A contact geometry whose query allocates in the plant's step: said once per rig case.
+  // The start-up notes (a contact geometry whose query allocates in the plant's step, the
+  // URDF's unchecked <collision>): said once per rig case.
   for (std::size_t k = 0; k < cases.size(); ++k) {
-    const config::RigConfig& c = cases[k]->cfg;
-    if (c.plant.contact_model != model::ContactModel::kGeometric) continue;
-    const contact::GeometricContact probe(c.plant.geometric);
-    if (const std::string note = contact::allocationNote(probe); !note.empty()) {
-      char which[48] = "";
-      if (cases.size() > 1) std::snprintf(which, sizeof which, " (rig case %zu)", k);
-      std::fprintf(stderr, "dockhil-vrig: note%s: %s\n", which, note.c_str());
-    }
+    app::printStartupNotes("dockhil-vrig", cases[k]->cfg, cases[k]->geometry, true,
+                           cases.size() > 1 ? "rig case " + std::to_string(k) : std::string());
   }
 
   struct sigaction sa{};

@@ -1,6 +1,7 @@
 #include "dockhil/config/exec_config.h"
 
 #include <cstdio>
+#include <filesystem>
 #include <optional>
 #include <sstream>
 
@@ -22,6 +23,7 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
   // The whole check from this block (a scenario's replaces the rig's).
   const SafetyConfig defaults;
   p.frame_shapes.clear();
+  p.frame_platform_links.clear();
   p.interference_mechanisms = false;
   p.top_plate_opening_radius_m = defaults.top_plate_opening_radius_m;
   p.interference = true;
@@ -70,6 +72,15 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
   if (i.has("frame")) {
     Reader f = i.child("frame");
     p.frame_shapes = readShapes(f, base_dir, "the interference check (a frame part's distance, no contact law)");
+    if (f.has("urdf") && !platform.urdf_path.empty()) {
+      const std::string file = f.string("urdf");
+      const std::filesystem::path at = std::filesystem::path(file).is_absolute() ? std::filesystem::path(file)
+                                                                                   : std::filesystem::path(base_dir) / file;
+      std::error_code e1, e2;
+      const auto a = std::filesystem::weakly_canonical(at, e1);
+      const auto b = std::filesystem::weakly_canonical(platform.urdf_path, e2);
+      if (!e1 && !e2 && a == b) p.frame_platform_links.push_back(f.string("link"));
+    }
     for (const auto& shape : p.frame_shapes) {
       if (!interferenceShape(shape)) {
         f.fail("", "shape '" + shape.name + "' is a " + contact::toString(shape.type) +
@@ -90,6 +101,14 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
           }
         }
       }
+    }
+  }
+  // A size from the URDF: the URDF is the rig's collision geometry, and a <collision> the check
+  // does not take (a bracket's) would be a part left unchecked.
+  if (urdf) {
+    if (const std::string unchecked = model::uncheckedCollision(*urdf, p.frame_platform_links); !unchecked.empty()) {
+      i.fail("", "takes sizes from the platform URDF's <collision>, and " + unchecked +
+                     ": remove that <collision>, check the part as said, or give every size here (docs/safety.md)");
     }
   }
   i.finish();

@@ -443,6 +443,13 @@ PlatformCollisionSource platformCollision(const RigConfig& cfg) {
   return src;
 }
 
+std::string uncheckedCollisionNote(const RigConfig& cfg, const model::StewartGeometry& geometry) {
+  const SafetyConfig& s = cfg.executive.safety;
+  std::string note = model::uncheckedCollision(geometry.collision, s.frame_platform_links);
+  if (!note.empty() && !s.interference) note += "; no interference check is configured (executive.safety.interference)";
+  return note;
+}
+
 model::StewartGeometry loadPlatform(const RigConfig& cfg) {
   model::StewartGeometry g;
   try {

@@ -327,29 +327,129 @@ const char* geometryName(int type) {
   }
 }
 
-/// A `<collision>` cylinder of `link` whose axis is the link's z (origin on it, rotation keeping
-/// z up to sign); refused otherwise, naming the link and `what` it must be.
-const urdf::Cylinder& axialCylinder(const urdf::Link& link, const urdf::Collision& c, const std::string& what,
-                                    const Reporter& rep) {
+/// A `<collision>` of `link` that is a cylinder of positive, finite radius and length; refused
+/// otherwise, naming the link and `what` it must be.
+const urdf::Cylinder& cylinderOf(const urdf::Link& link, const urdf::Collision& c, const std::string& what,
+                                 const Reporter& rep) {
   if (!c.geometry) rep.fail("link '" + link.name + "': <collision> without geometry; expected " + what);
   if (c.geometry->type != urdf::Geometry::CYLINDER) {
     rep.fail("link '" + link.name + "': <collision> is a " + geometryName(c.geometry->type) + "; expected " + what);
   }
   const auto& cyl = static_cast<const urdf::Cylinder&>(*c.geometry);
-  const Isometry t = toIsometry(c.origin);
-  const Vec3 z = t.linear() * Vec3::UnitZ();
   if (!(cyl.radius > 0.0) || !(cyl.length > 0.0) || !std::isfinite(cyl.radius) || !std::isfinite(cyl.length)) {
     std::ostringstream s;
     s << "link '" << link.name << "': <collision> cylinder radius " << cyl.radius << " length " << cyl.length
       << "; expected " << what << " with radius and length > 0";
     rep.fail(s.str());
   }
+  return cyl;
+}
+
+/// A `<collision>` cylinder of `link` whose axis is the link's z (origin on it, rotation keeping
+/// z up to sign); refused otherwise, naming the link and `what` it must be.
+const urdf::Cylinder& axialCylinder(const urdf::Link& link, const urdf::Collision& c, const std::string& what,
+                                    const Reporter& rep) {
+  const urdf::Cylinder& cyl = cylinderOf(link, c, what, rep);
+  const Isometry t = toIsometry(c.origin);
+  const Vec3 z = t.linear() * Vec3::UnitZ();
   if (std::abs(t.translation().x()) > kOffsetToleranceM || std::abs(t.translation().y()) > kOffsetToleranceM ||
       std::abs(std::abs(z.z()) - 1.0) > 1e-9) {
     rep.fail("link '" + link.name + "': <collision> cylinder at " + fmtVec(t.translation()) + " with axis " + fmtVec(z) +
              "; expected " + what);
   }
   return cyl;
+}
+
+/// Where a leg cylinder lies along its leg: from .. to (m) from the universal joint's centre along
+/// the prismatic axis, at zero joint values; `moves` for the prismatic joint's child (the rod).
+struct LegSpan {
+  double from = 0.0, to = 0.0;
+  bool moves = false;
+  std::string link;
+};
+
+/// A `<collision>` cylinder of a leg link (`link_in_base`: its frame at zero joint values) whose
+/// axis is the leg's: the prismatic joint's axis `axis` (unit, base) through the universal
+/// joint's centre `a` (base), whatever the link's own frame. Refused otherwise, naming the link.
+LegSpan legCylinder(const urdf::Link& link, const urdf::Collision& c, const Isometry& link_in_base, const Vec3& a,
+                    const Vec3& axis, const std::string& slide, const Reporter& rep) {
+  const std::string what = "cylinders on the leg's axis (the <axis> of its prismatic joint '" + slide +
+                           "', through the universal joint's centre)";
+  const urdf::Cylinder& cyl = cylinderOf(link, c, what, rep);
+  const Isometry t = link_in_base * toIsometry(c.origin);
+  const Vec3 d = t.linear() * Vec3::UnitZ();
+  const Vec3 r = t.translation() - a;
+  const double along = r.dot(axis);
+  if ((r - along * axis).norm() > kOffsetToleranceM || std::abs(std::abs(d.dot(axis)) - 1.0) > 1e-9) {
+    const Isometry origin = toIsometry(c.origin);
+    rep.fail("link '" + link.name + "': <collision> cylinder at " + fmtVec(origin.translation()) + " with axis " +
+             fmtVec(origin.linear() * Vec3::UnitZ()) + " in the link's frame, " + fmtVec(r - along * axis) +
+             " off the leg's axis and along " + fmtVec(d) + " in the base frame, where the leg's axis is " + fmtVec(axis) +
+             "; expected " + what);
+  }
+  return {along - 0.5 * cyl.length, along + 0.5 * cyl.length, false, link.name};
+}
+
+std::string fmtNum(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+/// The leg's cylinders against the capsule between its joint centres (the interference check's):
+/// `l0` the tip's distance at zero slide, `lower`/`upper` the slide's limits. A cylinder beyond
+/// either joint centre at some point of the stroke leaves that part of the leg unchecked; a leg
+/// partly uncovered at home (mid-stroke) is a URDF whose cylinders are not this leg's. Each
+/// within kLegSpanToleranceM; refused otherwise, naming the link or the leg.
+void checkLegSpans(std::vector<LegSpan> spans, double l0, double lower, double upper, const std::string& tip,
+                   const std::string& slide, const Reporter& rep) {
+  const double tol = kLegSpanToleranceM;
+  const std::string expected = "; expected the leg's cylinders between its joint centres (the interference check takes the "
+                               "leg as the capsule between them), within " + fmtNum(tol) + " m";
+  for (const LegSpan& s : spans) {
+    // The housing's stays, the rod's moves with the slide: their worst ends over the stroke.
+    const double lo = s.from + (s.moves ? lower : 0.0);
+    // The tip: the rod's moves with it, the housing's nearest at the shortest leg.
+    const double tip_end = s.moves ? l0 : l0 + lower;
+    if (lo < -tol) {
+      rep.fail("link '" + s.link + "': <collision> cylinder reaches " + fmtNum(-lo) + " m behind the universal joint's centre" +
+               (s.moves ? " with joint '" + slide + "' at its lower limit" : std::string()) + " (it spans " + fmtNum(s.from) +
+               " .. " + fmtNum(s.to) + " m along the leg at zero slide)" + expected);
+    }
+    if (s.to - tip_end > tol) {
+      rep.fail("link '" + s.link + "': <collision> cylinder reaches " + fmtNum(s.to - tip_end) +
+               " m beyond the spherical joint's centre" +
+               (s.moves ? std::string() : " of the shortest leg (" + fmtNum(l0 + lower) + " m, joint '" + slide + "' at its lower limit)") +
+               " (it spans " + fmtNum(s.from) + " .. " + fmtNum(s.to) + " m along the leg at zero slide)" + expected);
+    }
+  }
+  // At home: the leg from 0 to its length covered.
+  const double mid = 0.5 * (lower + upper);
+  const double length = l0 + mid;
+  for (LegSpan& s : spans) {
+    if (s.moves) {
+      s.from += mid;
+      s.to += mid;
+    }
+  }
+  std::sort(spans.begin(), spans.end(), [](const LegSpan& x, const LegSpan& y) { return x.from < y.from; });
+  double reach = 0.0;
+  std::string links;
+  for (const LegSpan& s : spans) links += (links.empty() ? "'" : ", '") + s.link + "'";
+  for (const LegSpan& s : spans) {
+    if (s.from > reach + tol) break;
+    reach = std::max(reach, s.to);
+  }
+  if (reach < length - tol) {
+    double next = length;
+    for (const LegSpan& s : spans) {
+      if (s.from > reach) {
+        next = std::min(next, s.from);
+      }
+    }
+    rep.fail("leg chain to '" + tip + "': at home (mid-stroke, " + fmtNum(length) + " m between its joint centres) its <collision> cylinders (" +
+             links + ") leave " + fmtNum(reach) + " .. " + fmtNum(next) + " m along the leg uncovered" + expected);
+  }
 }
 
 /// A plate link's collision (PlatformCollision): none, or one cylinder under the frame's origin.
@@ -494,6 +594,8 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   std::array<std::string, kNumLegs> anchor_names;
   std::set<std::string> used_joints;
   std::vector<std::string> legs_with_collision;  // per leg: its cylinder link if it has <collision>, else ""
+  std::set<std::string> checked_links = {base, top};  // whose <collision> the interference check takes
+  std::string first_leg_links, last_leg_links;
   for (std::size_t i = 0; i < kNumLegs; ++i) {
     const LoopClosure& c = closures[i];
     const LegChain chain = walkLegChain(*model, c.leg_tip_link, base, rep);
@@ -565,11 +667,11 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
       rep.fail(s.str());
     }
 
-    // The leg's collision geometry (PlatformCollision): cylinders on the axis, on the prismatic
-    // joint's two links only. What cannot be taken is noted (legs_error), not refused: only an
+    // The leg's collision geometry (PlatformCollision): cylinders on the leg's axis (the prismatic
+    // joint's <axis>, whatever the links' frames), on the prismatic joint's two links only,
+    // between the joint centres. What cannot be taken is noted (legs_error), not refused: only an
     // interference check that takes the legs' radius from the URDF needs it.
     try {
-      bool any = false;
       for (const std::string* name : {&u1.child_link_name, &tip.child_link_name}) {
         const urdf::LinkConstSharedPtr l = model->getLink(*name);
         if (l && !l->collision_array.empty()) {
@@ -577,19 +679,28 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
                    "joint '" + slide.name + "' ('" + slide.parent_link_name + "', '" + slide.child_link_name + "')");
         }
       }
-      for (const std::string* name : {&slide.parent_link_name, &slide.child_link_name}) {
-        const urdf::LinkConstSharedPtr l = model->getLink(*name);
+      std::vector<LegSpan> spans;
+      double radius = 0.0;
+      for (const bool rod : {false, true}) {
+        const std::string& name = rod ? slide.child_link_name : slide.parent_link_name;
+        const urdf::LinkConstSharedPtr l = model->getLink(name);
         for (const auto& col : l->collision_array) {
-          const urdf::Cylinder& cyl = axialCylinder(*l, *col, "cylinders on the leg's axis (the link's z)", rep);
-          geometry.collision.leg_radius_m = std::max(geometry.collision.leg_radius_m, cyl.radius);
-          any = true;
+          spans.push_back(legCylinder(*l, *col, rod ? t_rod : t_cyl, a, axp, slide.name, rep));
+          spans.back().moves = rod;
+          radius = std::max(radius, static_cast<const urdf::Cylinder&>(*col->geometry).radius);
         }
       }
-      legs_with_collision.push_back(any ? slide.parent_link_name : std::string());
+      if (!spans.empty()) checkLegSpans(spans, l0, lim.lower, lim.upper, c.leg_tip_link, slide.name, rep);
+      geometry.collision.leg_radius_m = std::max(geometry.collision.leg_radius_m, radius);
+      legs_with_collision.push_back(spans.empty() ? std::string() : slide.parent_link_name);
     } catch (const GeometryError& e) {
       if (geometry.collision.legs_error.empty()) geometry.collision.legs_error = e.what();
       legs_with_collision.push_back(slide.parent_link_name);  // counted as with: the error says why
     }
+    checked_links.insert(slide.parent_link_name);
+    checked_links.insert(slide.child_link_name);
+    if (i == 0) first_leg_links = "'" + slide.parent_link_name + "', '" + slide.child_link_name + "'";
+    if (i + 1 == kNumLegs) last_leg_links = "'" + slide.parent_link_name + "', '" + slide.child_link_name + "'";
 
     LegGeometry& leg = geometry.legs[i];
     const std::string& tip_name = c.leg_tip_link;
@@ -633,6 +744,14 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   };
   plate(*model->getLink(base), &pc.base_plate_radius_m, &pc.base_plate_thickness_m, &pc.base_plate_error);
   plate(*top_link, &pc.top_plate_radius_m, &pc.top_plate_thickness_m, &pc.top_plate_error);
+  // <collision> elsewhere (a bracket, a top anchor, a leg's universal-joint or tip link): no part
+  // of the check takes it, which the check's configuration refuses or notes (uncheckedCollision).
+  pc.urdf_path = urdf_path;
+  pc.checked_links = "'" + base + "', '" + top + "' and each leg's prismatic-joint links (" + first_leg_links + ", ..., " +
+                     last_leg_links + ")";
+  for (const auto& [name, link] : model->links_) {
+    if (link && !link->collision_array.empty() && checked_links.count(name) == 0) pc.unchecked_links.push_back(name);
+  }
 
   // --- Home pose: every leg at mid-stroke --------------------------------------------------------
   LegVector mid;
@@ -688,6 +807,20 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   }
   geometry.home_top_in_base = home.top_in_base;
   return geometry;
+}
+
+std::string uncheckedCollision(const PlatformCollision& pc, const std::vector<std::string>& also_checked) {
+  std::string names;
+  std::size_t n = 0;
+  for (const std::string& link : pc.unchecked_links) {
+    if (std::find(also_checked.begin(), also_checked.end(), link) != also_checked.end()) continue;
+    names += (names.empty() ? "'" : ", '") + link + "'";
+    ++n;
+  }
+  if (n == 0) return {};
+  return pc.urdf_path + ": link" + (n == 1 ? " " : "s ") + names + (n == 1 ? " has" : " have") +
+         " <collision> that the interference check does not take (it takes those of " + pc.checked_links +
+         "; a fixed part of the rig goes in interference.frame, a part on the top in a mechanism)";
 }
 
 }  // namespace dockhil::model

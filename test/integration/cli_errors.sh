@@ -185,5 +185,40 @@ c2 | sed 's/P_in_A: {position_m: \[0.0, 0.0, [0-9.]*\]/P_in_A: {position_m: [0.0
 expect 2 "c5.yaml:[0-9]+:[0-9]+: initial\.P_in_A: the mechanisms are already in contact at the start pose: penetration [0-9.]+ mm" -- \
   scenario run "$tmp/c5.yaml"
 expect 2 "--plot needs the series" -- scenario run config/scenarios/seed001_condition1.yaml --plot /tmp --no-series
+# Start-up notes (app::printStartupNotes): each said once, on stderr, before the runs.
+expect_once() {  # expect_once STATUS TEXT -- ARGS...: exit STATUS and the fixed TEXT on exactly one line
+  local want="$1" text="$2"
+  shift 3
+  local out status n
+  out=$("$bin" "$@" 2>&1)
+  status=$?
+  n=$(grep -cF -- "$text" <<<"$out")
+  if [ "$status" -ne "$want" ] || [ "$n" -ne 1 ]; then
+    echo "FAIL: dockhil $* -> status $status (want $want), '$text' $n times (want 1), output:"
+    echo "$out" | sed 's/^/    /'
+    fails=$((fails + 1))
+  else
+    passes=$((passes + 1))
+  fi
+}
+# A <collision> on a link the interference check does not take (a bracket on the top plate):
+# without a check the reference runs as before and says so once; a check that takes its sizes
+# from the URDF refuses it (exit 2).
+sed 's#</robot>#<link name="bracket"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link><joint name="bracket_fixed" type="fixed"><parent link="top_link"/><child link="bracket"/><origin xyz="0.3 0 0.05"/></joint></robot>#' \
+  config/stewart.urdf >"$tmp/bracket.urdf"
+expect_once 0 "dockhil validate: note: $tmp/bracket.urdf: link 'bracket' has <collision> that the interference check does not take" -- \
+  validate --set "platform.urdf=$tmp/bracket.urdf"
+printf 'include: %s/config/validation.yaml\nplatform:\n  urdf: %s\nexecutive:\n  safety:\n    interference: {min_clearance_m: 0.02}\n' \
+  "$PWD" "$tmp/bracket.urdf" >"$tmp/bracket_check.yaml"
+expect 2 "bracket_check.yaml:[0-9]+:[0-9]+: executive.safety.interference: takes sizes from the platform URDF's <collision>, and .*link 'bracket' has <collision>" -- \
+  validate --config "$tmp/bracket_check.yaml"
+# A geometric contact whose pair allocates (a cylinder on a cone: GJK/EPA) in dockhil validate's
+# in-process plant: the note once, before the two runs of --repeat 2 (both stop at the contact on a
+# leg acceleration fault, exit 1: the 1e6 N/m law on the reference platform).
+geometric='contact={model: geometric, law: {type: linear, stiffness_N_per_m: 1.0e6, damping_Ns_per_m: 0.0, friction_mu: 0.0},
+  active: {name: active, shapes: [{name: post, type: cylinder, radius_m: 0.05, length_m: 0.1, pose: {position_m: [0, 0, -0.05]}}]},
+  passive: {name: passive, shapes: [{name: nose, type: cone, radius_m: 0.05, length_m: 0.1, pose: {position_m: [0, 0, 0.05]}}]}}'
+expect_once 1 "dockhil validate: note: the contact geometry is not allocation-free: active.post (cylinder) / passive.nose (cone) goes through FCL's GJK/EPA" -- \
+  validate --repeat 2 --set "$geometric" --set scenario.approach_ramp_s=0 --set scenario.duration_s=1.0
 echo "cli_errors: $passes passed, $fails failed"
 [ "$fails" -eq 0 ]

@@ -56,6 +56,12 @@ expect 2 "--can-log: cannot open CAN record '$tmp/absent/bus.log'" -- \
   "$DOCKHILD" --set "$KEY" --state-dir "$tmp/state" --set "executive.can_log_file=$tmp/key.log" --can-log "$tmp/absent/bus.log"
 expect 3 "cannot open bus leg1" -- \
   "$DOCKHILD" --set "$KEY" --state-dir "$tmp/state" --set "executive.can_log_file=$tmp/absent/key.log" --can-log "$tmp/flag.log"
+# The start-up note on the platform URDF's <collision> the interference check does not take (a
+# bracket), before the buses (which this host does not have: exit 3).
+sed 's#</robot>#<link name="bracket"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link><joint name="bracket_fixed" type="fixed"><parent link="top_link"/><child link="bracket"/><origin xyz="0.3 0 0.05"/></joint></robot>#' \
+  config/stewart.urdf >"$tmp/bracket.urdf"
+expect 3 "dockhild: note: $tmp/bracket.urdf: link 'bracket' has <collision> that the interference check does not take" -- \
+  "$DOCKHILD" --set "$KEY" --state-dir "$tmp/state" --set "platform.urdf=$tmp/bracket.urdf"
 expect 2 "--throw-in-can-writer needs a positive number of lines, not '0'" -- "$DOCKHILD" --throw-in-can-writer 0
 expect 2 "--throw-in-can-writer needs a CAN record" -- "$DOCKHILD" --set "$KEY" --state-dir "$tmp/state" --throw-in-can-writer 5
 # The record in dockhil-vrig and dockhil validate --backend can: a bad path is exit 2, before any bus.

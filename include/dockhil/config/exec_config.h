@@ -57,6 +57,9 @@ struct SafetyConfig {
   /// Optional interference.frame: the rig's fixed structure, shapes posed in the platform base
   /// frame (bounded primitives only); empty = none.
   std::vector<contact::ShapeSpec> frame_shapes;
+  /// The link interference.frame reads when its `urdf` is the platform URDF (its <collision> is
+  /// then checked, model::uncheckedCollision); empty otherwise.
+  std::vector<std::string> frame_platform_links;
   /// Optional interference.mechanisms: the contact's mechanisms (contact.model: geometric) in the
   /// check, the passive one carried by the top (P_in_top), the active one fixed (A_in_base).
   bool interference_mechanisms = false;

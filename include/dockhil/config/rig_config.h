@@ -97,6 +97,12 @@ struct RigConfig {
 /// leaves out (readInterference); its load() throws ConfigError as loadPlatform does.
 [[nodiscard]] PlatformCollisionSource platformCollision(const RigConfig& cfg);
 
+/// The start-up note on the platform URDF's `<collision>` that the interference check does not
+/// take (model::uncheckedCollision, less the links interference.frame reads from that URDF), for
+/// the programs to print once; "" when there is none. (An interference check that takes a size
+/// from the URDF refuses such a URDF instead: readInterference.)
+[[nodiscard]] std::string uncheckedCollisionNote(const RigConfig& cfg, const model::StewartGeometry& geometry);
+
 /// Fills cfg.plant.A_in_base from the platform's home pose when platform.mated_at_home.
 void resolveMounting(RigConfig& cfg, const model::StewartGeometry& geometry);
 

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "dockhil/model/types.h"
 
@@ -33,13 +34,16 @@ struct LegGeometry {
 /// The platform's own collision geometry from the URDF's `<collision>` elements, for the
 /// interference check (exec/interference.h: each leg a capsule between its joint centres, the
 /// plates discs below their frames' z = 0 planes). A part without `<collision>` gives 0 there.
-/// What loadStewartUrdf accepts: on the leg links that carry the leg's axis as z (the
-/// prismatic joint's parent, the cylinder, and its child, the rod) cylinders centred on that
-/// axis (their largest radius is the capsule's; their lengths are within the capsule between
-/// the joint centres by construction of a leg and are not used); on the top and base links one
-/// cylinder each, its axis z, its origin (0, 0, −length/2): a plate of that radius and
-/// thickness under the frame's origin. Anything else on those links (a mesh, a box, an offset
-/// cylinder, a collision on the other leg links, legs with and without) is refused.
+/// What loadStewartUrdf accepts: on the two links of a leg's prismatic joint (its parent, the
+/// housing, and its child, the rod) cylinders on the leg's axis, which is the prismatic joint's
+/// `<axis>` through the universal joint's centre whatever the links' frames (their largest radius
+/// is the capsule's); together they must span the leg between its joint centres, the capsule the
+/// check takes: no cylinder beyond the universal joint's centre or the spherical joint's at any
+/// point of the stroke, and at home (mid-stroke) none of the leg uncovered, each within
+/// kLegSpanToleranceM; on the top and base links one cylinder each, its axis z, its origin
+/// (0, 0, −length/2): a plate of that radius and thickness under the frame's origin. Anything
+/// else on those links (a mesh, a box, an offset cylinder, cylinders longer or shorter than the
+/// leg, a collision on the other leg links, legs with and without) is noted in *_error.
 struct PlatformCollision {
   double leg_radius_m = 0.0;  ///< 0: the URDF's legs have no <collision> (or legs_error)
   double top_plate_radius_m = 0.0, top_plate_thickness_m = 0.0;    ///< 0: top link without (or top_plate_error)
@@ -48,7 +52,22 @@ struct PlatformCollision {
   /// file and the link; "" when it can or there is none. Not an error of the platform: only the
   /// interference check that would take that part's size from the URDF refuses it.
   std::string legs_error, top_plate_error, base_plate_error;
+  /// Links with <collision> that no part of the check takes (a bracket, a top anchor, a leg's
+  /// universal-joint or tip link), by name: refused by an interference check that takes a size
+  /// from the URDF, a start-up note otherwise (uncheckedCollision()).
+  std::vector<std::string> unchecked_links;
+  std::string checked_links;  ///< the links whose <collision> the check takes, for the messages
+  std::string urdf_path;      ///< the file, for the messages
 };
+
+/// How far (m) a leg's cylinders may reach beyond a joint centre, or leave the leg uncovered at
+/// home, before the URDF's leg geometry is refused for the capsule between the joint centres.
+inline constexpr double kLegSpanToleranceM = 1e-3;
+
+/// "FILE: link 'bracket' has <collision> that the interference check does not take (it takes
+/// ...)" for pc.unchecked_links less `also_checked` (links another part of the check reads, e.g.
+/// an interference frame from the platform URDF); "" when none is left.
+[[nodiscard]] std::string uncheckedCollision(const PlatformCollision& pc, const std::vector<std::string>& also_checked = {});
 
 /// Whole platform geometry.
 struct StewartGeometry {
