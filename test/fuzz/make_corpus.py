@@ -340,6 +340,15 @@ def urdf():
     c.add("collision_no_radius", re.sub(r'(<link name="leg1_rod">.*?)<cylinder radius="[^"]*"', r"\1<cylinder", small,
                                         count=1, flags=re.S))
     c.add("collision_plate_above", re.sub(r'(<link name="top_link">.*?<origin xyz="0 0 )-', r"\1", small, count=1, flags=re.S))
+    # The leg cylinders against the capsule between the joint centres (a housing past the shortest
+    # leg, a rod past its tip), and a <collision> on a link the check does not take (a bracket).
+    c.add("collision_long_housing", re.sub(r'(<link name="leg2_cyl">.*?<cylinder radius="0.03" length=")[^"]*"',
+                                           r'\g<1>1.2"', small, count=1, flags=re.S))
+    c.add("collision_rod_past_tip", re.sub(r'(<link name="leg5_rod">.*?<origin xyz="0 0 )[^"]*"', r'\g<1>1.1"', small,
+                                           count=1, flags=re.S))
+    c.add("collision_bracket", small.replace("</robot>", '<link name="bracket"><collision><geometry><box size="0.1 0.1 0.1"/>'
+                                             '</geometry></collision></link><joint name="bracket_fixed" type="fixed">'
+                                             '<parent link="top_link"/><child link="bracket"/></joint></robot>'))
     c.add("top_fixed_not_floating", small.replace('name="top_floating" type="floating"', 'name="top_floating" type="fixed"'))
     c.add("slide_revolute", small.replace('name="leg3_slide" type="prismatic"', 'name="leg3_slide" type="revolute"'))
     c.add("parallel_axes", re.sub(r'(<joint name="leg1_u2".*?<axis xyz=")0 1 0', r"\g<1>1 0 0", small, count=1, flags=re.S))
