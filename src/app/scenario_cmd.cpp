@@ -116,6 +116,26 @@ void print(const validation::ScenarioResult& r) {
   // The multibody reference has no executive and no stop: its run ends at capture + end_after_s
   // or at the duration.
   const char* until = r.backend == "multibody" ? "until the run's end" : "until the stop";
+  if (r.quantities.count("peak_force_before_run_N") != 0 && (r.loaded_before_run || !r.run_started)) {
+    // A load before the run (the tare, the arming) or a session that never reached the run: said
+    // here, with the sensor's untared reading and the plant's true force (in process).
+    std::printf("  before the run       the F/T sensor read up to %.1f N (untared, in S, its bias included)%s %.3f s into the tare\n",
+                q("peak_force_before_run_N"), r.quantities.count("sensor_saturated_before_run") != 0 ? ", saturated," : "",
+                q("peak_force_before_run_time_s"));
+    if (r.quantities.count("first_contact_before_run_time_s") != 0)
+      std::printf("                       plant truth: in contact from %.3f s into the tare, peak %.1f N %.3f s into it\n",
+                  q("first_contact_before_run_time_s"), q("peak_true_force_before_run_N"), q("peak_true_force_before_run_time_s"));
+    else if (r.quantities.count("peak_true_force_before_run_N") != 0)
+      std::printf("                       plant truth: no contact before the run\n");
+  }
+  if (!r.run_started) {
+    // No running tick: no peak, no final state (none was measured; 0 would be invented).
+    std::printf("  run                  never started: the session faulted before it; no run quantity exists\n");
+    if (!r.failure.empty()) std::printf("  FAULT                %s\n", r.failure.c_str());
+    for (const auto& f : r.figures) std::printf("  %s\n", f.text.c_str());
+    std::printf("  result               %s\n", r.passed ? "PASS" : "FAIL");
+    return;
+  }
   if (r.captured) {
     std::printf("  captured             yes, at %.3f s\n", r.capture_time_s);
     std::printf("  after capture        peak force %.1f N, torque %.1f N m about the port (%s)\n",
@@ -189,6 +209,10 @@ int runScenarioCommand(int argc, char** argv) {
     }
     const model::StewartGeometry g = validation::resolveScenario(spec);
     const model::StewartKinematics kin(g);
+    // The rig backends start the top at the compensator's first command: refused before any
+    // rig is set up when the mechanisms touch there (the rig-less reference starts at
+    // initial.P_in_A, which loadScenario checked).
+    if (!o.multibody) validation::refuseStartInContactOnTheRig(spec, kin);
     if (o.multibody) {
       validation::MultibodyOptions mo;
       if (o.step_s > 0.0) mo.contact_step_s = o.step_s;

@@ -234,6 +234,7 @@ int run(const Options& o) {
     loaded.geometry = validation::resolveScenario(spec);
     loaded.cfg = spec.cfg;
     loaded.kin = std::make_unique<model::StewartKinematics>(loaded.geometry);
+    validation::refuseStartInContactOnTheRig(spec, *loaded.kin);  // as the master does: never tare under load
   }
   const config::RigConfig& cfg = loaded.cfg;
   if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (the virtual rig needs its buses)");

@@ -104,6 +104,25 @@ std::array<double, 3> rpy(const model::Quat& q) {
   return {a[0], a[1], a[2]};
 }
 
+// The mechanisms' contact with P at P_in_A, before any prescribed motion: empty when apart, else
+// "penetration 0.845 mm (A.shape on P.shape, n contact points)".
+std::string contactAt(const contact::GeometricContactParams& params, const Pose& P_in_A) {
+  contact::GeometricContact gc(params);
+  const contact::ContactState& st = gc.evaluate(0.0, P_in_A, model::Twist{});
+  if (st.num_points <= 0) return {};
+  const contact::ContactPoint* deepest = &st.points[0];
+  for (int i = 1; i < st.num_points; ++i)
+    if (st.points[static_cast<std::size_t>(i)].depth_m > deepest->depth_m) deepest = &st.points[static_cast<std::size_t>(i)];
+  const auto shape = [](const contact::MechanismSpec& m, int i) {
+    return m.name + "." + (i >= 0 && static_cast<std::size_t>(i) < m.shapes.size() ? m.shapes[static_cast<std::size_t>(i)].name : "?");
+  };
+  char depth[64];
+  std::snprintf(depth, sizeof depth, "%.3g mm", 1e3 * st.max_depth_m);
+  return std::string("penetration ") + depth + " (" + shape(params.active, deepest->active_shape) + " on " +
+         shape(params.passive, deepest->passive_shape) + ", " + std::to_string(st.num_points) + " contact point" +
+         (st.num_points == 1 ? "" : "s") + ")";
+}
+
 class ScenarioSink final : public exec::TelemetrySink {
  public:
   ScenarioSink(const ScenarioSpec& spec, bool series, const model::Plant* truth, ScenarioResult& r)
@@ -143,7 +162,23 @@ class ScenarioSink final : public exec::TelemetrySink {
     const bool fault_tick = ex_ != nullptr && ex_->commandState() == exec::State::kFault;
     const bool ends_run = fault_tick && last_tick_ == TickKind::kRun;
     const bool ends_stop = fault_tick && last_tick_ == TickKind::kStop;
-    last_tick_ = running ? TickKind::kRun : stopping ? TickKind::kStop : TickKind::kOther;
+    // Before the run: the tare, then the arming (ready, armed) that follows it until the start.
+    const exec::State cs = ex_ != nullptr ? ex_->commandState() : exec::State::kConnect;
+    const bool tare = ex_ != nullptr ? cs == exec::State::kTare : telemetry::textView(s.state.name) == "tare";
+    const bool arming = ex_ != nullptr ? cs == exec::State::kReady || cs == exec::State::kArmed
+                                       : telemetry::textView(s.state.name) == "ready" || telemetry::textView(s.state.name) == "armed";
+    const bool ends_before_run = fault_tick && (last_tick_ == TickKind::kTare || last_tick_ == TickKind::kArming);
+    if (ends_before_run) fault_before_run_ = last_tick_;
+    const TickKind previous = last_tick_;
+    last_tick_ = running  ? TickKind::kRun
+                 : stopping ? TickKind::kStop
+                 : tare     ? TickKind::kTare
+                 : arming   ? TickKind::kArming
+                            : TickKind::kOther;
+    if (tare || arming || ends_before_run) {
+      onBeforeRunTick(s, tare || (ends_before_run && previous == TickKind::kTare));
+      return;
+    }
     stopping = stopping || ends_stop;
     if (stopping && t0_ >= 0.0) {
       onStopTick(s);
@@ -244,6 +279,33 @@ class ScenarioSink final : public exec::TelemetrySink {
       ser.latch_force_N.push_back(truth_->mechanics().latch().force_on_active_N.norm());
     }
   }
+  // A tick before the run (the tare, or the arming after it; `in_tare` which), and the fault tick
+  // that ends either: the sensor's reading there is untared (raw, in S, its own bias included: the
+  // tare is what measures the bias), and whatever load it carries is taken for the bias by the
+  // tare, or faults before the run. The peaks of both (the plant's true contact force too, in
+  // process), with their times from the tare's start, say so in the report (finish()).
+  void onBeforeRunTick(const telemetry::TelemetrySample& s, bool in_tare) noexcept {
+    if (tare_t0_ < 0.0) tare_t0_ = s.t_s;
+    const double t = s.t_s - tare_t0_;
+    const double f = Vec3(s.wrench.raw_force_N[0], s.wrench.raw_force_N[1], s.wrench.raw_force_N[2]).norm();
+    if (!before_seen_ || f > before_force_) {
+      before_force_ = f;
+      before_force_t_ = t;
+    }
+    before_seen_ = true;
+    before_saturated_ = before_saturated_ || s.wrench.saturated;
+    if (truth_ == nullptr) return;
+    const double ft = truth_->trueWrenchOnActive().force_N.norm();
+    if (ft > 0.0 && !before_contact_) {
+      before_contact_ = true;
+      before_contact_t_ = t;
+      before_contact_in_tare_ = in_tare;
+    }
+    if (ft > before_true_force_) {
+      before_true_force_ = ft;
+      before_true_force_t_ = t;
+    }
+  }
   // The executive's stop after the run: the measured wrench's peaks (in every phase, and in the
   // return home alone) and, with series, the stop's own series.
   void onStopTick(const telemetry::TelemetrySample& s) noexcept {
@@ -290,6 +352,34 @@ class ScenarioSink final : public exec::TelemetrySink {
     const auto& q = s.platform.comp_quat_wxyz;
     return {p[0], p[1], p[2], q[0], q[1], q[2], q[3]};
   }
+  // What happened before the run, in words, for the result's failure (after the run: it
+  // allocates): where a fault before the run came, what the sensor read (untared) and the
+  // plant's true contact force there. Empty when there is nothing to say.
+  [[nodiscard]] std::string beforeRunText() const {
+    if (fault_before_run_ == TickKind::kOther && !before_contact_ && !before_saturated_) return {};
+    char b[512];
+    std::string out;
+    if (fault_before_run_ != TickKind::kOther) {
+      std::snprintf(b, sizeof b, "; this fault came %s, before the run started (the tare's first tick at t = %.3f s): the run produced no quantity",
+                    fault_before_run_ == TickKind::kTare ? "during the tare" : "during the arming after the tare", tare_t0_);
+      out += b;
+    }
+    std::snprintf(b, sizeof b, "; before the run the F/T sensor read up to %.1f N (untared, in S, its bias included)%s %.3f s into the tare",
+                  before_force_, before_saturated_ ? ", saturated," : "", before_force_t_);
+    out += b;
+    if (truth_ != nullptr) {
+      if (before_contact_) {
+        std::snprintf(b, sizeof b, "; plant truth: the mechanisms were in contact from %.3f s into the tare (%s), peak %.1f N %.3f s into it",
+                      before_contact_t_, before_contact_in_tare_ ? "during the tare" : "in the arming after it",
+                      before_true_force_, before_true_force_t_);
+      } else {
+        std::snprintf(b, sizeof b, "; plant truth: no contact before the run");
+      }
+      out += b;
+    }
+    return out;
+  }
+  [[nodiscard]] bool loadedBeforeRun() const { return before_contact_ || before_saturated_; }
   void onEvent(const telemetry::TelemetryEvent& /*e*/) noexcept override {}
   void attach(exec::Executive* ex) { ex_ = ex; }
 
@@ -297,7 +387,39 @@ class ScenarioSink final : public exec::TelemetrySink {
     // A stay still shorter than dwell_s when the run ended: no capture, its ticks the approach's.
     if (!r_.captured) foldPending(kContactForce, kTrueContactForce);
     auto& q = r_.quantities;
-    // The peaks (0 when no running tick came); the plant's true force only when it was seen.
+    // Before the run (the tare and the arming): what the sensor read, untared, and in process the
+    // plant's true contact force; a load there is named, never hidden behind the run's peaks.
+    if (before_seen_) {
+      q["peak_force_before_run_N"] = before_force_;
+      q["peak_force_before_run_time_s"] = before_force_t_;
+      if (before_saturated_) q["sensor_saturated_before_run"] = 1.0;
+    }
+    if (before_seen_ && truth_ != nullptr) {
+      q["peak_true_force_before_run_N"] = before_true_force_;
+      if (before_contact_) {
+        q["peak_true_force_before_run_time_s"] = before_true_force_t_;
+        q["first_contact_before_run_time_s"] = before_contact_t_;
+      }
+    }
+    // The interference check's smallest clearance over the session (homing, tare, run and stop).
+    if (ex_ != nullptr && ex_->config().executive.safety.interference) {
+      const auto& m = ex_->safety().minClearance();
+      if (m.part_a >= 0) {
+        q["min_clearance_m"] = m.clearance_m;
+        r_.min_clearance_parts = std::string(ex_->safety().interferencePartName(m.part_a)) + " and " +
+                                 ex_->safety().interferencePartName(m.part_b);
+      }
+    }
+    r_.run_started = t0_ >= 0.0;
+    r_.loaded_before_run = before_contact_ || before_saturated_;
+    if (!r_.run_started) {
+      // No running tick came (a fault before the run, in the tare or the arming): no run
+      // quantity exists. None is reported (a peak of 0 N or a final state at the origin would
+      // be invented), only the capture's "no"; a figure on them fails as not produced.
+      q["captured"] = 0.0;
+      return;
+    }
+    // The peaks (0 when no running tick of theirs came); the plant's true force only when it was seen.
     for (int i = 0; i < kNumPeaks; ++i) {
       if ((i == kTrueContactForce || i == kTrueLatchForce) && !peak_seen_[i]) continue;
       if ((i == kForceAfterCapture || i == kTorqueAfterCapture) && !r_.captured) continue;
@@ -312,15 +434,6 @@ class ScenarioSink final : public exec::TelemetrySink {
     q["final_rate_degps"] = last_w_.norm() * 180.0 / M_PI;
     q["final_z_m"] = last_p_.z();
     if (home_seen_) q["gap_at_return_home_m"] = gap_at_home_;
-    // The interference check's smallest clearance over the session (homing, run and stop).
-    if (ex_ != nullptr && ex_->config().executive.safety.interference) {
-      const auto& m = ex_->safety().minClearance();
-      if (m.part_a >= 0) {
-        q["min_clearance_m"] = m.clearance_m;
-        r_.min_clearance_parts = std::string(ex_->safety().interferencePartName(m.part_a)) + " and " +
-                                 ex_->safety().interferencePartName(m.part_b);
-      }
-    }
   }
 
  private:
@@ -365,8 +478,19 @@ class ScenarioSink final : public exec::TelemetrySink {
   exec::Executive* ex_ = nullptr;
   bool stop_requested_ = false;
   bool home_seen_ = false;
-  enum class TickKind { kOther, kRun, kStop };
+  enum class TickKind { kOther, kTare, kArming, kRun, kStop };
   TickKind last_tick_ = TickKind::kOther;  ///< what the previous tick was (a fault tick ends it)
+  /// Where a fault before the run came: kTare, kArming (kOther: none before the run).
+  TickKind fault_before_run_ = TickKind::kOther;
+  // Before the run (onBeforeRunTick), times from the tare's start.
+  double tare_t0_ = -1.0;
+  bool before_seen_ = false;
+  double before_force_ = 0.0, before_force_t_ = 0.0;  ///< untared |F| in S, its largest and when
+  bool before_saturated_ = false;                      ///< the sensor flagged saturation
+  bool before_contact_ = false;                        ///< plant truth: a contact force before the run
+  bool before_contact_in_tare_ = false;                ///< ... first seen on a tare tick
+  double before_contact_t_ = 0.0;
+  double before_true_force_ = 0.0, before_true_force_t_ = 0.0;
   double gap_at_home_ = 0.0;
   std::size_t stop_capacity_ = 0;  ///< ticks reserved in every stop series
   double t0_ = -1.0;
@@ -468,24 +592,11 @@ ScenarioSpec loadScenario(const std::string& path, const std::vector<std::string
   // The mechanisms must start apart: a start pose in contact would load the sensor during the
   // tare (and fault there, with no run to report). The same contact geometry as the plant's, at
   // the initial relative pose, before any prescribed motion.
+  spec.initial_at = initial_at;
   if (cfg.plant.contact_model == model::ContactModel::kGeometric) {
-    contact::GeometricContact gc(cfg.plant.geometric);
-    const contact::ContactState& st = gc.evaluate(0.0, cfg.scenario.initial_P_in_A, model::Twist{});
-    if (st.num_points > 0) {
-      const contact::ContactPoint* deepest = &st.points[0];
-      for (int i = 1; i < st.num_points; ++i)
-        if (st.points[static_cast<std::size_t>(i)].depth_m > deepest->depth_m) deepest = &st.points[static_cast<std::size_t>(i)];
-      const auto shape = [](const contact::MechanismSpec& m, int i) {
-        return m.name + "." + (i >= 0 && static_cast<std::size_t>(i) < m.shapes.size() ? m.shapes[static_cast<std::size_t>(i)].name : "?");
-      };
-      char depth[64];
-      std::snprintf(depth, sizeof depth, "%.3g mm", 1e3 * st.max_depth_m);
-      throw config::ConfigError(initial_at + ": the mechanisms are already in contact at the start pose: penetration " +
-                                depth + " (" + shape(cfg.plant.geometric.active, deepest->active_shape) + " on " +
-                                shape(cfg.plant.geometric.passive, deepest->passive_shape) + ", " +
-                                std::to_string(st.num_points) + " contact point" + (st.num_points == 1 ? "" : "s") +
-                                "); start them apart (the tare needs an unloaded sensor)");
-    }
+    if (const std::string c = contactAt(cfg.plant.geometric, cfg.scenario.initial_P_in_A); !c.empty())
+      throw config::ConfigError(initial_at + ": the mechanisms are already in contact at the start pose: " + c +
+                                "; start them apart (the tare needs an unloaded sensor)");
   }
   // Optional: the scenario's own interference check (the keys of executive.safety.interference,
   // replacing the rig's), read once the contact is: `mechanisms: true` mounts this scenario's
@@ -582,7 +693,31 @@ model::StewartGeometry resolveScenario(ScenarioSpec& spec) {
   return g;
 }
 
+void refuseStartInContactOnTheRig(const ScenarioSpec& spec, const model::StewartKinematics& kinematics) {
+  const config::RigConfig& cfg = spec.cfg;
+  if (cfg.plant.contact_model != model::ContactModel::kGeometric) return;
+  // P in A where the rig puts the top at the start and holds it through the tare.
+  const Pose top = config::scenarioStartPose(cfg, kinematics);
+  const Pose P_in_A = cfg.plant.A_in_base.inverse() * top * cfg.plant.P_in_top;
+  const std::string c = contactAt(cfg.plant.geometric, P_in_A);
+  if (c.empty()) return;
+  const Pose& p0 = cfg.scenario.initial_P_in_A;
+  const double ahead_m = (P_in_A.position_m - p0.position_m).norm();
+  const double turned_deg = model::rotationVector(p0.orientation.conjugate() * P_in_A.orientation).norm() * 180.0 / M_PI;
+  char b[256];
+  std::snprintf(b, sizeof b, "%.3g mm and %.3f deg from initial.P_in_A", 1e3 * ahead_m, turned_deg);
+  const std::string at = spec.initial_at.empty() ? spec.file + ": initial.P_in_A" : spec.initial_at;
+  throw config::ConfigError(
+      at + ": the platform's start pose puts the mechanisms in contact: " + c +
+      ". The rig starts the top at the compensator's first command for the initial state (compensation.mode " +
+      model::toString(cfg.compensation.mode) + ": P " + b +
+      ", the initial twist predicted over its horizon) and holds it there through the tare (validation.tare_s " + fmt(cfg.validation.tare_s) +
+      " s), so the sensor would be tared under that load (or saturate before the run); start the mechanisms further apart "
+      "(by more than the penetration) or closing more slowly");
+}
+
 ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinematics& kinematics, bool record_series) {
+  refuseStartInContactOnTheRig(spec, kinematics);
   sim::PlantRig rig(plantRigParams(spec.cfg), kinematics, config::scenarioStartPose(spec.cfg, kinematics));
   rig.configure();
   ScenarioResult r = runScenario(spec, kinematics, rig, record_series, &rig.plant());
@@ -631,6 +766,13 @@ ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinemat
                                                   : std::string("the session did not end in done (") + exec::toString(end) +
                                                         ", state " + exec::toString(ex.state()) + ")";
     if (end == exec::RunEnd::kClockLost && ex.fault().text[0] == '\0') r.failure = rig.why();
+    r.failure += sink.beforeRunText();
+  } else if (sink.loadedBeforeRun()) {
+    // No fault, but the tare was taken under load: every measured figure is offset by it.
+    r.rig_fault = true;
+    r.failure = "the tare was taken under load: the mechanisms were in contact before the run, so the sensor's bias includes "
+                "that load and every measured figure of the run is offset by it" +
+                sink.beforeRunText();
   }
   for (const Figure& f : spec.figures) {
     FigureOutcome o;
@@ -648,6 +790,7 @@ std::string missingReason(const ScenarioResult& r, const std::string& quantity) 
   const bool after_capture = quantity == "capture_time_s" || quantity == "peak_force_after_capture_N" ||
                              quantity == "peak_torque_after_capture_Nm";
   if (after_capture && !r.captured) return "not captured";
+  if (!r.run_started) return "the run never started (a fault before it)";
   if (quantity.rfind("peak_true_", 0) == 0) return "no plant truth on the " + r.backend + " backend";
   if (r.rig_fault) return "the run ended on a fault before producing it";
   return "the run did not produce it";
@@ -744,6 +887,7 @@ nlohmann::json toJsonValue(const ScenarioResult& r, bool with_series) {
                       {"quantities", r.quantities}, {"figures", figures},
                       {"passed", r.passed},     {"rig_fault", r.rig_fault},
                       {"failure", r.failure},   {"final_state", r.final_state},
+                      {"run_started", r.run_started}, {"loaded_before_run", r.loaded_before_run},
                       {"fk_failures", r.fk_failures}};
   if (!r.min_clearance_parts.empty()) j["min_clearance_parts"] = r.min_clearance_parts;
   if (with_series && !r.series.t_s.empty()) {

@@ -961,5 +961,81 @@ TEST(Calibrate, InProcessANoiseFreePlantWithAMeasuredNoiseRecordedRunsOn) {
   EXPECT_EQ(r.steps.front().run_rebound[0], r.steps.front().run_rebound[1]);  // identical, and rightly so
 }
 
+// The noise-limited stop's threshold exactly: the pooled spread must have kMinNoiseStopDof (8)
+// degrees of freedom, no fewer, and 8 is enough. Prescribed runs (wnc = wn): the n-th run of an
+// evaluation of N gives R = 1.002 + d_n, the d_n alternating +-0.007 (a 0 last when N is odd), so
+// that every evaluation's mean is 1.002, 0.2 % off the 0.1 % target, and its standard error (at
+// least sqrt((N - 1) 0.007^2 / (N - 1) / N) = 0.007 / sqrt(N) >= 0.0023 for N <= 9) is larger:
+// every term is within its standard error from the first evaluation on, and only the pool's
+// degrees of freedom decide when the search stops.
+//  - calibrate, 2 runs an iteration (1 degree of freedom each): the pool has 7 after the 7th
+//    iteration, which must not stop (with max_iterations 7 the search ends not noise-limited),
+//    and 8 after the 8th, which must (of 12 allowed: 8 iterations, 16 runs).
+//  - calibrateJoint checks at each iteration's start: 9 runs per case (8 degrees of freedom from
+//    the start's evaluation alone) stop there, after the 2 x 9 start runs; 8 runs (7) do not: the
+//    first iteration's Jacobian runs follow.
+TEST(Calibrate, TheNoiseLimitedStopNeedsExactlyTheMinimumDegreesOfFreedom) {
+  static_assert(kMinNoiseStopDof == 8);
+  const auto alternating = [](int n_rep, std::size_t& k) {
+    return [n_rep, &k](const config::RigConfig&, const model::StewartKinematics&) {
+      const int n = static_cast<int>(k++ % static_cast<std::size_t>(n_rep));
+      const double d = (n_rep % 2 == 1 && n == n_rep - 1) ? 0.0 : (n % 2 == 0 ? 0.007 : -0.007);
+      RunResult r;
+      r.metrics.ok = true;
+      r.metrics.rebound = 1.002 + d;
+      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+      r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
+      return r;
+    };
+  };
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+  const config::RigConfig cfg = config::loadRigConfig(ref);
+  const model::StewartGeometry geo = config::loadPlatform(cfg);
+  const model::StewartKinematics kin(geo);
+  for (const int iterations : {7, 12}) {
+    std::size_t k = 0;
+    CalibrateOptions o;
+    o.repeats = 2;
+    o.max_iterations = iterations;
+    o.run = alternating(2, k);
+    const CalibrationResult res = calibrate(cfg, kin, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    EXPECT_FALSE(res.converged);
+    const CalibrationStep& first = res.steps.front();
+    EXPECT_NEAR(first.rebound, 1.002, 1e-12);
+    EXPECT_NEAR(first.rebound_se, 0.007, 1e-12);  // sqrt(2 0.007^2 / 1 / 2)
+    for (const CalibrationStep& x : res.steps) EXPECT_EQ(x.transport_delay_s, first.transport_delay_s);  // held
+    if (iterations == 7) {
+      EXPECT_FALSE(res.noise_limited) << "stopped on a pool of " << res.steps.size() << " degrees of freedom";
+      EXPECT_EQ(res.steps.size(), 7u);
+    } else {
+      EXPECT_TRUE(res.noise_limited);
+      EXPECT_EQ(res.steps.size(), 8u) << "the stop did not come at the 8th degree of freedom";
+      EXPECT_EQ(k, 16u);
+    }
+  }
+  const TwoCases t;
+  const model::StewartKinematics kin2(t.geo);
+  for (const int n_rep : {8, 9}) {
+    std::size_t k = 0;
+    CalibrateOptions o;
+    o.repeats = n_rep;
+    o.max_iterations = 1;
+    o.adjust_kp = false;
+    o.run = alternating(n_rep, k);
+    const std::vector<CalibrationCase> cases{{"start", &t.c0, &kin2}, {"5e4", &t.c1, &kin2}};
+    const JointCalibrationResult res = calibrateJoint(cases, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    for (const CalibrationStep& s : res.steps.front().cases) EXPECT_NEAR(s.rebound, 1.002, 1e-12);
+    const std::size_t start_runs = 2u * static_cast<std::size_t>(n_rep);
+    if (n_rep == 9) {
+      EXPECT_TRUE(res.noise_limited);
+      EXPECT_EQ(k, start_runs) << "8 degrees of freedom at the first iteration's start did not stop the search";
+    } else {
+      EXPECT_GT(k, start_runs) << "7 degrees of freedom stopped the search";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dockhil::validation

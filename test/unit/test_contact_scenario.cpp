@@ -19,6 +19,7 @@
 
 #include "dockhil/validation/scenario.h"
 #include "dockhil/validation/scenario_multibody.h"
+#include "dockhil/sim/plant_rig.h"
 #include "dockhil/validation/validation_run.h"
 
 namespace dockhil::validation {
@@ -1030,6 +1031,129 @@ TEST(Scenario, AStartPoseInContactIsRefused) {
   EXPECT_NE(msg.find("face.plane on ball.ball"), std::string::npos) << msg;
   text.replace(text.find("[0.0, 0.0, -0.0025]"), 19, "[0.0, 0.0, 0.0001]");
   EXPECT_NO_THROW((void)loadScenario(write("start2.yaml", text)));
+}
+
+// The rig does not start at initial.P_in_A: it puts the top at the compensator's first command
+// for the initial state and holds it there through the tare. With prediction (compensation.mode
+// predict, order 2, zero acceleration) that command is P + v H, H the horizon: the transport
+// delay (platform.delay_s 3 ms + the F/T sample's 1 ms) plus the platform's group delay
+// 2 zeta / omega_n = 1.4 / (2 pi 15 Hz). The seed-002 ball 0.1 mm off the face closing at
+// 0.05 m/s is 0.05 H - 0.1 mm = 0.843 mm into it there, by hand: loadScenario's check at
+// initial.P_in_A lets it through, and before this check the sensor was tared under k x 0.843 mm.
+namespace startload {
+constexpr double kV = 0.05, kZ0 = 1e-4;
+const double kHorizon = 0.004 + 2.0 * 0.7 / (2.0 * M_PI * 15.0);
+const double kDepth = kV * kHorizon - kZ0;  // 0.8427 mm
+std::string scenario(double stiffness, double z0, const std::string& figures = "") {
+  std::string text = seed002Scenario("", figures);
+  const auto swap = [&](const std::string& from, const std::string& to) {
+    ASSERT_NE(text.find(from), std::string::npos) << from;
+    text.replace(text.find(from), from.size(), to);
+  };
+  swap("rig: " + kRig + "\n", "rig: " + kRig + "\nset: [compensation.mode=predict, compensation.predictor_order=2]\n");
+  char p[96];
+  std::snprintf(p, sizeof p, "P_in_A: {position_m: [0.0, 0.0, %.6f]}", z0);
+  swap("P_in_A: {position_m: [0.0, 0.0, 0.005]}", p);
+  swap("linear_mps: [0.0, 0.0, -0.010]", "linear_mps: [0.0, 0.0, -0.050]");
+  char k[64];
+  std::snprintf(k, sizeof k, "stiffness_N_per_m: %.6g}", stiffness);
+  swap("stiffness_N_per_m: 1.0e5}", k);
+  return text;
+}
+}  // namespace startload
+
+TEST(Scenario, AStartPoseTheCompensatorPutsInContactIsRefusedBeforeTheRun) {
+  using namespace startload;
+  ASSERT_NEAR(kDepth, 0.8427e-3, 1e-7);
+  ScenarioSpec spec = loadScenario(write("startload1.yaml", scenario(1e5, kZ0)));  // initial.P_in_A is clear
+  const model::StewartGeometry g = resolveScenario(spec);
+  const model::StewartKinematics kin(g);
+  std::string msg = "no error";
+  try {
+    refuseStartInContactOnTheRig(spec, kin);
+  } catch (const config::ConfigError& e) {
+    msg = e.what();
+  }
+  EXPECT_TRUE(std::regex_search(msg, std::regex("startload1\\.yaml:[0-9]+:[0-9]+: initial\\.P_in_A: the platform's start pose puts the mechanisms in contact"))) << msg;
+  char depth[32];
+  std::snprintf(depth, sizeof depth, "penetration %.3g mm", 1e3 * kDepth);
+  EXPECT_NE(msg.find(depth), std::string::npos) << msg;
+  EXPECT_NE(msg.find("face.plane on ball.ball"), std::string::npos) << msg;
+  char ahead[48];
+  std::snprintf(ahead, sizeof ahead, "P %.3g mm and 0.000 deg from initial.P_in_A", 1e3 * kV * kHorizon);
+  EXPECT_NE(msg.find(ahead), std::string::npos) << msg;
+  EXPECT_NE(msg.find("compensation.mode predict"), std::string::npos) << msg;
+  // The in-process run refuses it the same way, before any tick.
+  EXPECT_THROW((void)runScenario(spec, kin, false), config::ConfigError);
+  // 1 mm off instead: the command is 0.057 mm clear; it runs, with no load before the run.
+  ScenarioSpec clear = loadScenario(write("startload2.yaml", scenario(1e5, 1e-3)));
+  const model::StewartGeometry g2 = resolveScenario(clear);
+  const model::StewartKinematics kin2(g2);
+  EXPECT_NO_THROW(refuseStartInContactOnTheRig(clear, kin2));
+  const ScenarioResult r = runScenario(clear, kin2, false);
+  EXPECT_TRUE(r.run_started);
+  EXPECT_FALSE(r.loaded_before_run) << r.failure;
+  EXPECT_EQ(r.quantities.at("peak_true_force_before_run_N"), 0.0);
+  EXPECT_EQ(r.quantities.count("first_contact_before_run_time_s"), 0u);
+}
+
+// What a load before the run does when a rig is set up without that refusal (a rig backend's own
+// start, anything the configuration cannot decide): the same start 0.843 mm into the face, on
+// the in-process rig at the scenario's start pose. Never a faked "0 N": (1) at 1e6 N/m the
+// contact (843 N by hand) saturates the 650 N sensor during the tare: the fault says so, the
+// run never started and reports no run quantity, the load before it is given (the sensor's
+// untared reading at its range, the plant's true peak); (2) at 1e5 N/m (84.3 N) the tare takes
+// the load for the sensor's bias and the run goes on, offset by it: it fails, saying so, and
+// the measured and true peaks differ by about that load.
+TEST(Scenario, AContactDuringTheTareIsReportedNotHidden) {
+  using namespace startload;
+  const auto run = [](const std::string& name, double k) {
+    ScenarioSpec spec = loadScenario(write(name, scenario(k, kZ0, "figures:\n  - {quantity: peak_contact_force_N, max: 1000.0, source: test}\n")));
+    const model::StewartGeometry g = resolveScenario(spec);
+    const model::StewartKinematics kin(g);
+    sim::PlantRig rig(plantRigParams(spec.cfg), kin, config::scenarioStartPose(spec.cfg, kin));
+    rig.configure();
+    std::vector<ScenarioResult> results{runScenario(spec, kin, rig, false, &rig.plant())};
+    judgeFigures(results);
+    return results[0];
+  };
+  const ScenarioResult a = run("tareload1.yaml", 1e6);
+  ASSERT_TRUE(a.rig_fault);
+  EXPECT_FALSE(a.run_started);
+  EXPECT_TRUE(a.loaded_before_run);
+  EXPECT_NE(a.failure.find("sensor_saturated"), std::string::npos) << a.failure;
+  EXPECT_NE(a.failure.find("this fault came during the tare, before the run started"), std::string::npos) << a.failure;
+  EXPECT_NE(a.failure.find("plant truth: the mechanisms were in contact from 0.000 s into the tare (during the tare), peak 842.7 N"),
+            std::string::npos) << a.failure;
+  const auto& qa = a.quantities;
+  EXPECT_NEAR(qa.at("peak_true_force_before_run_N"), 1e6 * kDepth, 0.01 * 1e6 * kDepth);
+  EXPECT_EQ(qa.at("first_contact_before_run_time_s"), 0.0);
+  EXPECT_EQ(qa.at("sensor_saturated_before_run"), 1.0);
+  // The untared reading on the saturated axis: the range (650 N), the bias on the others.
+  EXPECT_NEAR(qa.at("peak_force_before_run_N"), 650.0, 1.0);
+  EXPECT_LT(qa.at("peak_force_before_run_time_s"), 0.01);  // within the tare's first ticks
+  for (const char* k : {"peak_contact_force_N", "peak_contact_force_whole_run_N", "peak_buffer_force_N", "final_offset_m",
+                        "final_speed_mps", "final_z_m"})
+    EXPECT_EQ(qa.count(k), 0u) << k << " = " << qa.at(k) << ": a run quantity from a run that never started";
+  EXPECT_EQ(qa.at("captured"), 0.0);
+  ASSERT_EQ(a.figures.size(), 1u);
+  EXPECT_FALSE(a.figures[0].passed);
+  EXPECT_EQ(a.figures[0].reason, "the run never started (a fault before it)") << a.figures[0].text;
+
+  const ScenarioResult b = run("tareload2.yaml", 1e5);
+  EXPECT_TRUE(b.run_started);
+  EXPECT_TRUE(b.loaded_before_run);
+  ASSERT_TRUE(b.rig_fault);
+  EXPECT_FALSE(b.passed);
+  EXPECT_NE(b.failure.find("the tare was taken under load"), std::string::npos) << b.failure;
+  const auto& qb = b.quantities;
+  const double preload = 1e5 * kDepth;  // 84.27 N
+  EXPECT_NEAR(qb.at("peak_true_force_before_run_N"), preload, 0.01 * preload);
+  EXPECT_EQ(qb.count("sensor_saturated_before_run"), 0u);
+  // The untared reading: the preload on the sensor's bias (1.5, -0.8, 3.2 N in S) and noise.
+  EXPECT_NEAR(qb.at("peak_force_before_run_N"), preload, 5.0);
+  // The run's measured peak lacks the tared preload: true minus measured is about that load.
+  EXPECT_NEAR(qb.at("peak_true_contact_force_N") - qb.at("peak_contact_force_N"), preload, 0.1 * preload);
 }
 
 }  // namespace

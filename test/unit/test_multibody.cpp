@@ -255,5 +255,68 @@ TEST(ScenarioMultibody, TheRigReproducesTheReferenceOfSeed001Condition2) {
                                                                          << ref.quantities.at(q);
 }
 
+// The sub-step halving checks the whole run's peak, not only the approach's: the Hertz impact of
+// the test above made wholly an after-capture load (a 1 m capture radius: captured at the first
+// sub-step, long before the contact, end_after_s past the impact), so that peak_contact_force_N
+// (up to capture) is 0 at every sub-step and only peak_contact_force_whole_run_N carries the
+// impact. Started at a sub-step too coarse for the 0.46 ms contact (1.6e-4 s, 3 sub-steps in
+// it), the halving must go on until the whole run's peak is converged: within 1 % of the
+// theory's K dmax^1.5 = 956.1 N (mu 1.2 kg, 0.1 m/s, steel ball of 10 mm on a steel plane;
+// measured: 2e-5 s after 3 halvings, 0.11 % below). A check that left the whole run's peak out
+// would accept the first halving (the approach's change is 0), 8e-5 s, whose peak is 4.7 %
+// below the theory (checked here on that run alone).
+TEST(ScenarioMultibody, TheHalvingConvergesTheWholeRunsPeakWhereOnlyItCarriesTheImpact) {
+  const auto dir = std::filesystem::temp_directory_path() / ("dockhil_test_multibody_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string file = (dir / "hertz_after_capture.yaml").string();
+  std::ofstream(file) << "name: hertz after capture\nsource: test\n"
+                         "rig: " DOCKHIL_SOURCE_DIR "/config/validation.yaml\n"
+                         "spacecraft:\n"
+                         "  active: {mass_kg: 3.0, inertia_kgm2: [[0.15, 0, 0], [0, 0.15, 0], [0, 0, 0.09]],\n"
+                         "           port_in_body: {position_m: [0, 0, 0.1]}}\n"
+                         "  passive: {mass_kg: 2.0, inertia_kgm2: [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.06]],\n"
+                         "            port_in_body: {position_m: [0, 0, -0.1]}}\n"
+                         "initial:\n"
+                         "  P_in_A: {position_m: [0.0, 0.0, 0.0102]}\n"
+                         "  twist_in_A: {linear_mps: [0.0, 0.0, -0.1], angular_radps: [0.0, 0.0, 0.0]}\n"
+                         "duration_s: 0.006\n"
+                         "contact:\n"
+                         "  model: geometric\n"
+                         "  law: {type: hertz}\n"
+                         "  active: {name: ball, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
+                         "           shapes: [{name: ball, type: sphere, radius_m: 0.01}]}\n"
+                         "  passive: {name: plane, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
+                         "            shapes: [{name: plane, type: halfspace, pose: {rpy_rad: [3.141592653589793, 0, 0]}}]}\n"
+                         "capture: {point_in_A: [0, 0, 0], point_in_P: [0, 0, 0], radius_m: 1.0, end_after_s: 0.006}\n";
+  const ScenarioSpec spec = loadScenario(file);
+  const double mu = 1.2, v = 0.1, K = 4.0 / 3.0 * 210e9 / (2.0 * 0.91) * std::sqrt(0.01);
+  const double f_max = K * std::pow(std::pow(5.0 * mu * v * v / (4.0 * K), 0.4), 1.5);
+  MultibodyOptions o;
+  o.contact_step_s = 1.6e-4;  // 3 sub-steps in the contact
+  const ScenarioResult r = runScenarioMultibody(spec, o, false);
+  ASSERT_TRUE(r.failure.empty()) << r.failure;
+  const auto& q = r.quantities;
+  ASSERT_TRUE(r.captured);
+  EXPECT_LT(q.at("capture_time_s"), 1e-3);  // long before the contact (0.2 mm apart at 0.1 m/s: 2 ms)
+  EXPECT_EQ(q.at("peak_contact_force_N"), 0.0);  // the approach carries no load at any sub-step
+  EXPECT_NEAR(q.at("peak_force_after_capture_N"), q.at("peak_contact_force_whole_run_N"), 1e-12 * f_max);
+  EXPECT_NEAR(q.at("peak_contact_force_whole_run_N") / f_max, 1.0, 0.01)
+      << "whole-run peak " << q.at("peak_contact_force_whole_run_N") << " N at sub-step " << q.at("multibody_step_s")
+      << " s, theory " << f_max << " N";
+  EXPECT_LT(q.at("multibody_peak_change"), o.tolerance);
+  EXPECT_GT(q.at("multibody_peak_change"), 0.0);  // the change is the whole run's (the approach's is 0)
+  EXPECT_LT(q.at("multibody_step_s"), 0.5 * o.contact_step_s);  // more than one halving
+  // The reference for "the first halving's peak is off": that run alone, as a one-halving search
+  // would have returned it (its own check against a finer run is not what is asked here).
+  MultibodyOptions one = o;
+  one.max_halvings = 1;
+  one.tolerance = 1.0;  // accept the first halving whatever it changed
+  const ScenarioResult first = runScenarioMultibody(spec, one, false);
+  ASSERT_TRUE(first.failure.empty()) << first.failure;
+  EXPECT_GT(std::abs(first.quantities.at("peak_contact_force_whole_run_N") / f_max - 1.0), 0.01)
+      << "the construction needs a first halving whose whole-run peak is off: " << first.quantities.at("peak_contact_force_whole_run_N");
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace dockhil::validation

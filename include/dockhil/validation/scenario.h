@@ -104,6 +104,7 @@ struct ScenarioSpec {
   model::Pose home_P_in_A;   ///< P in A with the top at its home pose (platform_home_P_in_A)
   CaptureSpec capture;
   std::vector<Figure> figures;
+  std::string initial_at;    ///< "file:line:col: initial.P_in_A", for the start pose's errors
 };
 
 /// Loads a scenario file; `overrides` (`key=value`, the rig's keys) follow the file's `set:`.
@@ -115,6 +116,16 @@ struct ScenarioSpec {
 /// Loads the platform and fixes the mounting: with platform_home_P_in_A, A_in_base puts the top
 /// at home for that relative pose; otherwise the rig's own platform.active_port_mounting.
 [[nodiscard]] model::StewartGeometry resolveScenario(ScenarioSpec& spec);
+
+/// Refuses (ConfigError at initial.P_in_A, file:line:col) a scenario whose platform start pose
+/// puts the mechanisms in contact. The rig does not start at initial.P_in_A but at the
+/// compensator's first command for the initial relative state (config::scenarioStartPose; with
+/// prediction, ahead of it by the initial twist over the horizon), and holds the top there
+/// through the tare: a contact there loads the sensor while it is tared (the tare takes the load
+/// for its bias, or the sensor saturates before the run). Decided before any run, for the rig
+/// backends (in process and CAN; the rig-less reference starts at initial.P_in_A itself, which
+/// loadScenario checks). Call after resolveScenario (it needs the mounting).
+void refuseStartInContactOnTheRig(const ScenarioSpec& spec, const model::StewartKinematics& kinematics);
 
 /// Per-tick signals of a scenario run (the running phase).
 struct ScenarioSeries {
@@ -183,6 +194,15 @@ struct ScenarioResult {
   std::map<std::string, double> quantities;
   std::string failure;                     ///< the fault that ended the run, when one did
   bool rig_fault = false;
+  /// The executive's run began (a running tick came). false: the session faulted before it (in
+  /// the tare or the arming): no run quantity is reported (none was measured), only captured 0.
+  bool run_started = true;
+  /// A load before the run: the plant's true contact force was non-zero, or the sensor
+  /// saturated, during the tare or the arming. The tare takes such a load for the sensor's bias
+  /// (every measured figure is then offset by it): the run fails (rig_fault, failure says so).
+  /// The quantities peak_force_before_run_N (the untared |F| in S, the sensor's bias included)
+  /// and peak_true_force_before_run_N (in process) with their times say how much and when.
+  bool loaded_before_run = false;
   std::string final_state;
   /// With an interference check: its two parts at the smallest clearance of the session (the
   /// clearance itself is quantities["min_clearance_m"]); empty without the check.
@@ -193,10 +213,13 @@ struct ScenarioResult {
   ScenarioSeries series;
 };
 
-/// Runs the scenario in process (sim::PlantRig at the scenario's start pose).
+/// Runs the scenario in process (sim::PlantRig at the scenario's start pose), after
+/// refuseStartInContactOnTheRig().
 [[nodiscard]] ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinematics& kinematics,
                                          bool record_series = true);
-/// The same on `rig` (configure()d, pacing the loop); `truth` only for the series.
+/// The same on `rig` (configure()d, pacing the loop; the caller has refused a start in contact,
+/// refuseStartInContactOnTheRig, before it set the rig up); `truth` for the series and the
+/// plant's true force before the run.
 [[nodiscard]] ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinematics& kinematics,
                                          rig::RigInterface& rig, bool record_series, const model::Plant* truth = nullptr);
 
