@@ -35,7 +35,7 @@ const char* kScenarioUsage =
     "              mechanisms' contact integrated together, as seed 000's ADAMS co-simulation; no\n"
     "              platform, sensor, compensation or executive, so no --set or --connect-timeout.\n"
     "              --step S: its first contact sub-step (default 1e-5 s), halved until the peak\n"
-    "              contact force changes by < 1 %.\n"
+    "              contact force (up to capture, and over the whole run) changes by < 1 %.\n"
     "              --plot DIR: one PNG per scenario in DIR (force components, relative pose,\n"
     "              legs; tools/plot_scenario.py, matplotlib; the series go to --json or\n"
     "              DIR/scenarios.json).\n";
@@ -165,10 +165,12 @@ void print(const validation::ScenarioResult& r) {
     std::printf("  interference         smallest clearance %.4f m (%s; the check's whole session)\n", q("min_clearance_m"),
                 r.min_clearance_parts.c_str());
   if (r.backend == "multibody") {
+    // The change is the larger of the two peaks' (up to capture, the whole run): both coarse values.
     std::printf("  reference            rig-less (no HIL): the two bodies and the contact integrated together, no platform,\n"
                 "                       sensor, compensation or executive; contact sub-step %.3g s (at %.3g s the peak force\n"
-                "                       was %.1f N, %.3g %% off), %.0f sub-steps (%.0f in contact), %.3f s simulated\n",
+                "                       was %.1f N%s, whole run %.1f N: %.3g %% off), %.0f sub-steps (%.0f in contact), %.3f s simulated\n",
                 q("multibody_step_s"), q("multibody_coarse_step_s"), q("multibody_coarse_peak_contact_force_N"),
+                r.captured ? " up to capture" : "", q("multibody_coarse_peak_contact_force_whole_run_N"),
                 100.0 * q("multibody_peak_change"), q("multibody_substeps"), q("multibody_contact_substeps"), q("final_time_s"));
   }
   if (!r.failure.empty()) std::printf("  FAULT                %s\n", r.failure.c_str());

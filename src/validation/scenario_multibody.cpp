@@ -242,6 +242,7 @@ ScenarioResult runScenarioMultibody(const ScenarioSpec& spec, const MultibodyOpt
     fine.quantities["multibody_coarse_step_s"] = h;
     fine.quantities["multibody_peak_change"] = change;
     fine.quantities["multibody_coarse_peak_contact_force_N"] = pc;
+    fine.quantities["multibody_coarse_peak_contact_force_whole_run_N"] = coarse.quantities.at("peak_contact_force_whole_run_N");
     if (change < o.tolerance) return fine;
     if (k + 1 == o.max_halvings) {
       char b[64];

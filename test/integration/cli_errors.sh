@@ -184,6 +184,30 @@ expect 2 "c4.yaml:[0-9]+:[0-9]+: figures\[[0-9]+\]\.greater_than: 'c9' names no 
 c2 | sed 's/P_in_A: {position_m: \[0.0, 0.0, [0-9.]*\]/P_in_A: {position_m: [0.0, 0.0, 0.03]/' >"$tmp/c5.yaml"
 expect 2 "c5.yaml:[0-9]+:[0-9]+: initial\.P_in_A: the mechanisms are already in contact at the start pose: penetration [0-9.]+ mm" -- \
   scenario run "$tmp/c5.yaml"
+# Clear at initial.P_in_A but not where the rig starts: the compensator's first command (predict:
+# 0.943 mm ahead at 0.05 m/s) is 0.843 mm into the face. Refused before any rig is set up, naming
+# initial.P_in_A; the rig-less reference (which starts at initial.P_in_A) runs it.
+cat >"$tmp/c6.yaml" <<EOF6
+name: ball 0.1 mm off the face at 0.05 m/s
+source: test
+rig: $PWD/config/validation.yaml
+set: [compensation.mode=predict, compensation.predictor_order=2]
+spacecraft:
+  active: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]], port_in_body: {position_m: [0, 0, 0.6]}}
+  passive: {mass_kg: 300.0, inertia_kgm2: [[40, 0, 0], [0, 40, 0], [0, 0, 30]], port_in_body: {position_m: [0, 0, -0.6]}}
+initial:
+  P_in_A: {position_m: [0.0, 0.0, 0.0001]}
+  twist_in_A: {linear_mps: [0.0, 0.0, -0.05], angular_radps: [0.0, 0.0, 0.0]}
+duration_s: 0.05
+contact:
+  model: geometric
+  law: {type: linear, stiffness_N_per_m: 1.0e6}
+  active: {name: face, shapes: [{name: plane, type: halfspace}]}
+  passive: {name: ball, shapes: [{name: ball, type: sphere, radius_m: 0.05, pose: {position_m: [0, 0, 0.05]}}]}
+EOF6
+expect 2 "c6.yaml:[0-9]+:[0-9]+: initial\.P_in_A: the platform's start pose puts the mechanisms in contact: penetration 0\.843 mm \(face\.plane on ball\.ball" -- \
+  scenario run "$tmp/c6.yaml" --no-series
+expect 0 "result +PASS" -- scenario run "$tmp/c6.yaml" --backend multibody --no-series
 expect 2 "--plot needs the series" -- scenario run config/scenarios/seed001_condition1.yaml --plot /tmp --no-series
 echo "cli_errors: $passes passed, $fails failed"
 [ "$fails" -eq 0 ]

@@ -305,6 +305,8 @@ TEST(ScenarioMultibody, TheHalvingConvergesTheWholeRunsPeakWhereOnlyItCarriesThe
       << " s, theory " << f_max << " N";
   EXPECT_LT(q.at("multibody_peak_change"), o.tolerance);
   EXPECT_GT(q.at("multibody_peak_change"), 0.0);  // the change is the whole run's (the approach's is 0)
+  const double whole = q.at("peak_contact_force_whole_run_N"), coarse = q.at("multibody_coarse_peak_contact_force_whole_run_N");
+  EXPECT_NEAR(q.at("multibody_peak_change"), std::abs(whole - coarse) / whole, 1e-12);
   EXPECT_LT(q.at("multibody_step_s"), 0.5 * o.contact_step_s);  // more than one halving
   // The reference for "the first halving's peak is off": that run alone, as a one-halving search
   // would have returned it (its own check against a finer run is not what is asked here).
