@@ -35,7 +35,7 @@ const char* kScenarioUsage =
     "              mechanisms' contact integrated together, as seed 000's ADAMS co-simulation; no\n"
     "              platform, sensor, compensation or executive, so no --set or --connect-timeout.\n"
     "              --step S: its first contact sub-step (default 1e-5 s), halved until the peak\n"
-    "              contact force changes by < 1 %.\n"
+    "              contact force (up to capture, and over the whole run) changes by < 1 %.\n"
     "              --plot DIR: one PNG per scenario in DIR (force components, relative pose,\n"
     "              legs; tools/plot_scenario.py, matplotlib; the series go to --json or\n"
     "              DIR/scenarios.json).\n";
@@ -116,6 +116,26 @@ void print(const validation::ScenarioResult& r) {
   // The multibody reference has no executive and no stop: its run ends at capture + end_after_s
   // or at the duration.
   const char* until = r.backend == "multibody" ? "until the run's end" : "until the stop";
+  if (r.quantities.count("peak_force_before_run_N") != 0 && (r.loaded_before_run || !r.run_started)) {
+    // A load before the run (the tare, the arming) or a session that never reached the run: said
+    // here, with the sensor's untared reading and the plant's true force (in process).
+    std::printf("  before the run       the F/T sensor read up to %.1f N (untared, in S, its bias included)%s %.3f s into the tare\n",
+                q("peak_force_before_run_N"), r.quantities.count("sensor_saturated_before_run") != 0 ? ", saturated," : "",
+                q("peak_force_before_run_time_s"));
+    if (r.quantities.count("first_contact_before_run_time_s") != 0)
+      std::printf("                       plant truth: in contact from %.3f s into the tare, peak %.1f N %.3f s into it\n",
+                  q("first_contact_before_run_time_s"), q("peak_true_force_before_run_N"), q("peak_true_force_before_run_time_s"));
+    else if (r.quantities.count("peak_true_force_before_run_N") != 0)
+      std::printf("                       plant truth: no contact before the run\n");
+  }
+  if (!r.run_started) {
+    // No running tick: no peak, no final state (none was measured; 0 would be invented).
+    std::printf("  run                  never started: the session faulted before it; no run quantity exists\n");
+    if (!r.failure.empty()) std::printf("  FAULT                %s\n", r.failure.c_str());
+    for (const auto& f : r.figures) std::printf("  %s\n", f.text.c_str());
+    std::printf("  result               %s\n", r.passed ? "PASS" : "FAIL");
+    return;
+  }
   if (r.captured) {
     std::printf("  captured             yes, at %.3f s\n", r.capture_time_s);
     std::printf("  after capture        peak force %.1f N, torque %.1f N m about the port (%s)\n",
@@ -145,10 +165,12 @@ void print(const validation::ScenarioResult& r) {
     std::printf("  interference         smallest clearance %.4f m (%s; the check's whole session)\n", q("min_clearance_m"),
                 r.min_clearance_parts.c_str());
   if (r.backend == "multibody") {
+    // The change is the larger of the two peaks' (up to capture, the whole run): both coarse values.
     std::printf("  reference            rig-less (no HIL): the two bodies and the contact integrated together, no platform,\n"
                 "                       sensor, compensation or executive; contact sub-step %.3g s (at %.3g s the peak force\n"
-                "                       was %.1f N, %.3g %% off), %.0f sub-steps (%.0f in contact), %.3f s simulated\n",
+                "                       was %.1f N%s, whole run %.1f N: %.3g %% off), %.0f sub-steps (%.0f in contact), %.3f s simulated\n",
                 q("multibody_step_s"), q("multibody_coarse_step_s"), q("multibody_coarse_peak_contact_force_N"),
+                r.captured ? " up to capture" : "", q("multibody_coarse_peak_contact_force_whole_run_N"),
                 100.0 * q("multibody_peak_change"), q("multibody_substeps"), q("multibody_contact_substeps"), q("final_time_s"));
   }
   if (!r.failure.empty()) std::printf("  FAULT                %s\n", r.failure.c_str());
@@ -186,6 +208,10 @@ int runScenarioCommand(int argc, char** argv) {
     // In process and rig-less the plant's contact is built here; over CAN dockhil-vrig says it.
     printStartupNotes(("dockhil scenario " + file).c_str(), spec.cfg, g, !o.can);
     const model::StewartKinematics kin(g);
+    // The rig backends start the top at the compensator's first command: refused before any
+    // rig is set up when the mechanisms touch there (the rig-less reference starts at
+    // initial.P_in_A, which loadScenario checked).
+    if (!o.multibody) validation::refuseStartInContactOnTheRig(spec, kin);
     if (o.multibody) {
       validation::MultibodyOptions mo;
       if (o.step_s > 0.0) mo.contact_step_s = o.step_s;
