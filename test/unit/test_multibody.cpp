@@ -195,30 +195,34 @@ TEST(Multibody, BadStepsAreRefused) {
 namespace dockhil::validation {
 namespace {
 
+/// The Hertz impact of a steel ball (10 mm, on the active port's axis) on a steel plane (the
+/// passive's), 0.2 mm apart and closing at 0.1 m/s, as a scenario file's body after its name.
+const char* const kHertzImpactScenario =
+    "rig: " DOCKHIL_SOURCE_DIR "/config/validation.yaml\n"
+    "spacecraft:\n"
+    "  active: {mass_kg: 3.0, inertia_kgm2: [[0.15, 0, 0], [0, 0.15, 0], [0, 0, 0.09]],\n"
+    "           port_in_body: {position_m: [0, 0, 0.1]}}\n"
+    "  passive: {mass_kg: 2.0, inertia_kgm2: [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.06]],\n"
+    "            port_in_body: {position_m: [0, 0, -0.1]}}\n"
+    "initial:\n"
+    "  P_in_A: {position_m: [0.0, 0.0, 0.0102]}\n"
+    "  twist_in_A: {linear_mps: [0.0, 0.0, -0.1], angular_radps: [0.0, 0.0, 0.0]}\n"
+    "duration_s: 0.006\n"
+    "contact:\n"
+    "  model: geometric\n"
+    "  law: {type: hertz}\n"
+    "  active: {name: ball, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
+    "           shapes: [{name: ball, type: sphere, radius_m: 0.01}]}\n"
+    "  passive: {name: plane, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
+    "            shapes: [{name: plane, type: halfspace, pose: {rpy_rad: [3.141592653589793, 0, 0]}}]}\n";
+
 TEST(ScenarioMultibody, HertzScenarioFileGivesTheTheorysPeakWithAVerifiedStep) {
   // The same two bodies as a scenario file (a steel ball on the active port's axis, a steel
   // plane on the passive's, 0.1 m/s closing), through the runner and its sub-step halving.
   const auto dir = std::filesystem::temp_directory_path() / ("dockhil_test_multibody_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string file = (dir / "hertz.yaml").string();
-  std::ofstream(file) << "name: hertz\nsource: test\n"
-                         "rig: " DOCKHIL_SOURCE_DIR "/config/validation.yaml\n"
-                         "spacecraft:\n"
-                         "  active: {mass_kg: 3.0, inertia_kgm2: [[0.15, 0, 0], [0, 0.15, 0], [0, 0, 0.09]],\n"
-                         "           port_in_body: {position_m: [0, 0, 0.1]}}\n"
-                         "  passive: {mass_kg: 2.0, inertia_kgm2: [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.06]],\n"
-                         "            port_in_body: {position_m: [0, 0, -0.1]}}\n"
-                         "initial:\n"
-                         "  P_in_A: {position_m: [0.0, 0.0, 0.0102]}\n"
-                         "  twist_in_A: {linear_mps: [0.0, 0.0, -0.1], angular_radps: [0.0, 0.0, 0.0]}\n"
-                         "duration_s: 0.006\n"
-                         "contact:\n"
-                         "  model: geometric\n"
-                         "  law: {type: hertz}\n"
-                         "  active: {name: ball, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
-                         "           shapes: [{name: ball, type: sphere, radius_m: 0.01}]}\n"
-                         "  passive: {name: plane, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
-                         "            shapes: [{name: plane, type: halfspace, pose: {rpy_rad: [3.141592653589793, 0, 0]}}]}\n";
+  std::ofstream(file) << "name: hertz\nsource: test\n" << kHertzImpactScenario;
   const ScenarioSpec spec = loadScenario(file);
   MultibodyOptions o;
   o.contact_step_s = 4e-6;
@@ -269,25 +273,8 @@ TEST(ScenarioMultibody, TheHalvingConvergesTheWholeRunsPeakWhereOnlyItCarriesThe
   const auto dir = std::filesystem::temp_directory_path() / ("dockhil_test_multibody_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string file = (dir / "hertz_after_capture.yaml").string();
-  std::ofstream(file) << "name: hertz after capture\nsource: test\n"
-                         "rig: " DOCKHIL_SOURCE_DIR "/config/validation.yaml\n"
-                         "spacecraft:\n"
-                         "  active: {mass_kg: 3.0, inertia_kgm2: [[0.15, 0, 0], [0, 0.15, 0], [0, 0, 0.09]],\n"
-                         "           port_in_body: {position_m: [0, 0, 0.1]}}\n"
-                         "  passive: {mass_kg: 2.0, inertia_kgm2: [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.06]],\n"
-                         "            port_in_body: {position_m: [0, 0, -0.1]}}\n"
-                         "initial:\n"
-                         "  P_in_A: {position_m: [0.0, 0.0, 0.0102]}\n"
-                         "  twist_in_A: {linear_mps: [0.0, 0.0, -0.1], angular_radps: [0.0, 0.0, 0.0]}\n"
-                         "duration_s: 0.006\n"
-                         "contact:\n"
-                         "  model: geometric\n"
-                         "  law: {type: hertz}\n"
-                         "  active: {name: ball, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
-                         "           shapes: [{name: ball, type: sphere, radius_m: 0.01}]}\n"
-                         "  passive: {name: plane, material: {youngs_modulus_Pa: 210e9, poisson_ratio: 0.3},\n"
-                         "            shapes: [{name: plane, type: halfspace, pose: {rpy_rad: [3.141592653589793, 0, 0]}}]}\n"
-                         "capture: {point_in_A: [0, 0, 0], point_in_P: [0, 0, 0], radius_m: 1.0, end_after_s: 0.006}\n";
+  std::ofstream(file) << "name: hertz after capture\nsource: test\n" << kHertzImpactScenario
+                      << "capture: {point_in_A: [0, 0, 0], point_in_P: [0, 0, 0], radius_m: 1.0, end_after_s: 0.006}\n";
   const ScenarioSpec spec = loadScenario(file);
   const double mu = 1.2, v = 0.1, K = 4.0 / 3.0 * 210e9 / (2.0 * 0.91) * std::sqrt(0.01);
   const double f_max = K * std::pow(std::pow(5.0 * mu * v * v / (4.0 * K), 0.4), 1.5);
