@@ -202,6 +202,10 @@ const char* calibrateUsage() {
          "                       present step's by more than 2 sd of the difference, and the\n"
          "                       search stops when every case's error is within its target or its\n"
          "                       standard error (over CAN: dockhil-vrig --session-seeds).\n"
+         "  --pool-held          EXPERIMENTAL (single case, with repeats): an iteration at the\n"
+         "                       parameters of the one before (both terms held) pools its runs\n"
+         "                       with that point's into one mean. Measured: it did not help\n"
+         "                       (docs/identification.md); off by default.\n"
          "  --tune-transition    With --case: tune the lost-motion stage's transition too\n"
          "                       (compensation.lost_motion.transition_s), one value for all\n"
          "                       cases, within the loader's bounds (2 loop periods, half the\n"
@@ -255,6 +259,8 @@ int runCalibrateCommand(int argc, char** argv) {
       o.adjust_kp = false;
     } else if (a == "--tune-transition") {
       o.tune_transition = true;
+    } else if (a == "--pool-held") {
+      o.pool_held_points = true;
     } else if (a == "-h" || a == "--help") {
       std::fputs(calibrateUsage(), stdout);
       std::exit(0);
@@ -264,9 +270,14 @@ int runCalibrateCommand(int argc, char** argv) {
   }
   if (o.tune_transition && case_specs.empty())
     throw UsageError("--tune-transition needs --case (it tunes one transition over several cases)");
+  if (o.pool_held_points && !case_specs.empty())
+    throw UsageError("--pool-held is for the single-case search: the joint search (--case) never evaluates a point twice");
   LoadedRig loaded = loadRig(config, overrides);
   const config::RigConfig& cfg = loaded.cfg;
   o.repeats = repeats > 0 ? repeats : validation::defaultCalibrationRepeats(cfg);
+  if (o.pool_held_points && o.repeats < 2)
+    throw UsageError("--pool-held pools the repeats of a held point: it needs repeats (--repeats N > 1, or a configuration "
+                     "whose recorded F/T noise sets 4), not " + std::to_string(o.repeats));
   if (can) {
     if (!cfg.can.present) throw config::ConfigError(cfg.file + ": no can: section (needed for --backend can)");
     o.run = [connect_timeout_s](const config::RigConfig& c, const model::StewartKinematics& kin) {
@@ -296,9 +307,12 @@ int runCalibrateCommand(int argc, char** argv) {
     res = validation::calibrate(cfg, *loaded.kin, o, [&reported](const validation::CalibrationStep& s) {
       reported += static_cast<int>(s.run_seed.size());
       if (s.ok && s.repeats > 1) {
-        std::printf("  %4d %12.4f %9.5f %10.6f %9.6f %9.4f +- %6.4f %9.4f +- %6.4f\n", s.iteration, s.transport_delay_s * 1e3,
+        std::printf("  %4d %12.4f %9.5f %10.6f %9.6f %9.4f +- %6.4f %9.4f +- %6.4f", s.iteration, s.transport_delay_s * 1e3,
                     s.kp, s.rebound, s.rebound_se, 100 * s.rebound_error, 100 * s.rebound_se, 100 * s.frequency_error,
                     100 * s.wnc_over_wn_se);
+        // A held point evaluated again: the means are over all its runs (adaptive repeats).
+        if (s.pooled_runs > s.repeats) std::printf("   held: the mean of %d runs at these parameters", s.pooled_runs);
+        std::printf("\n");
       } else if (s.ok) {
         std::printf("  %4d %12.4f %9.5f %10.6f %9.4f %9.4f\n", s.iteration, s.transport_delay_s * 1e3, s.kp, s.rebound,
                     100 * s.rebound_error, 100 * s.frequency_error);
@@ -318,7 +332,7 @@ int runCalibrateCommand(int argc, char** argv) {
   if (res.noise_limited)
     std::printf("  stopped: what remains to adjust is below the standard error of the mean of %d runs (R %.6f +- %.6f, "
                 "wnc/wn %.6f +- %.6f); more --repeats resolve smaller errors\n",
-                res.best.repeats, res.steps.back().rebound, res.steps.back().rebound_se, res.steps.back().wnc_over_wn,
+                res.steps.back().pooled_runs, res.steps.back().rebound, res.steps.back().rebound_se, res.steps.back().wnc_over_wn,
                 res.steps.back().wnc_over_wn_se);
   std::printf("  %s: transport delay %.4f ms, kp %.5f (e_r %.4f %%, e_f %.4f %%%s)\n",
               res.converged ? "targets met" : res.noise_limited ? "targets NOT met by the mean, within its standard error (best kept)"
@@ -328,7 +342,7 @@ int runCalibrateCommand(int argc, char** argv) {
   if (res.best.repeats > 1)
     std::printf("  the mean of %d runs: R %.6f +- %.6f, wnc/wn %.6f +- %.6f (standard errors): the rig's own error is known to "
                 "that\n",
-                res.best.repeats, res.best.rebound, res.best.rebound_se, res.best.wnc_over_wn, res.best.wnc_over_wn_se);
+                res.best.pooled_runs, res.best.rebound, res.best.rebound_se, res.best.wnc_over_wn, res.best.wnc_over_wn_se);
   std::ofstream f(out);
   if (!(f << withOverrides(validation::calibrationYaml(res, cfg, std::filesystem::absolute(cfg.file).lexically_normal().string()),
                           overrides))

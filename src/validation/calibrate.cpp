@@ -26,6 +26,7 @@ CalibrationStep runOnce(const config::RigConfig& cfg, const model::StewartKinema
   s.transport_delay_s = delay;
   s.kp = kp;
   s.repeats = n;
+  s.pooled_runs = n;
   s.ok = true;
   for (int k = 0; k < n; ++k) {
     // One run: the configuration's seed (as before repeats); N runs: every run of the search the
@@ -131,33 +132,96 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
   // (the reference rig's slope: -0.5 ms gives R + 0.02).
   double prev_d = 0.0, prev_f = 0.0;
   bool have_prev = false;
-  auto consider = [&](const CalibrationStep& s) {
+  // superseded[i]: step i's point was evaluated again and pooled into a later step (which
+  // carries all of the point's runs): step i no longer competes for the best.
+  std::vector<char> superseded;
+  std::size_t pt_step = 0;  // the step that carries the present point's runs
+  auto consider = [&](const CalibrationStep& s, bool pooled_with_previous) {
+    if (pooled_with_previous) {
+      superseded[pt_step] = 1;
+      pt_step = res.steps.size();
+      res.steps.push_back(s);
+      superseded.push_back(0);
+      if (report) report(s);
+      // The best among the steps still standing (the point's earlier, less precise means do not).
+      bool have = false;
+      for (std::size_t i = 0; i < res.steps.size(); ++i)
+        if (!superseded[i] && (!have || score(res.steps[i], o) < score(res.best, o))) {
+          res.best = res.steps[i];
+          have = true;
+        }
+      return;
+    }
     res.steps.push_back(s);
+    superseded.push_back(0);
     if (report) report(s);
     if (res.steps.size() == 1 || score(s, o) < score(res.best, o)) res.best = s;
   };
   // With repeats: the runs' spread pooled over the iterations so far (the noise's spread does
-  // not depend on the parameters; four runs alone estimate it to +- 40 %).
+  // not depend on the parameters; four runs alone estimate it to +- 40 %): the sums of squares
+  // of the points left behind (each about its own mean) and their degrees of freedom, and every
+  // run at the present point (adaptive repeats: a held point's runs are pooled into one mean).
   double ss_r = 0.0, ss_w = 0.0;
   int dof = 0;
+  std::vector<double> pt_r, pt_w;  // every run at the present point, pt_delay / pt_kp
+  double pt_delay = 0.0, pt_kp = 0.0;
+  const auto sumSq = [](const std::vector<double>& v, double mean, double start) {
+    for (double x : v) start += (x - mean) * (x - mean);
+    return start;
+  };
   for (int it = 1; it <= o.max_iterations; ++it) {
     CalibrationStep s = runOnce(cfg, kin, it, static_cast<std::uint64_t>(it - 1) * static_cast<std::uint64_t>(std::max(1, o.repeats)),
                                 delay, kp, o);
+    bool pooled = false;
     if (s.ok && s.repeats > 1) {
       if (std::string e = identicalRepeatsError(s.run_rebound, s.run_wnc_over_wn, cfg, !o.run); !e.empty()) {
-        consider(s);
+        consider(s, false);
         res.error = "iteration " + std::to_string(it) + ": " + e;
         return res;
       }
-      for (std::size_t k = 0; k < s.run_rebound.size(); ++k) {
-        ss_r += (s.run_rebound[k] - s.rebound) * (s.run_rebound[k] - s.rebound);
-        ss_w += (s.run_wnc_over_wn[k] - s.wnc_over_wn) * (s.run_wnc_over_wn[k] - s.wnc_over_wn);
+      // The same point as the last evaluated one (bit-equal parameters; a failed iteration in
+      // between pools nothing): its runs join the point's. Otherwise the point before is left
+      // behind: its sums of squares about its mean go to the pool.
+      pooled = o.pool_held_points && !pt_r.empty() && s.transport_delay_s == pt_delay && s.kp == pt_kp;
+      if (!pooled && !pt_r.empty()) {
+        const double n_pt = static_cast<double>(pt_r.size());
+        double m_r = 0.0, m_w = 0.0;
+        for (std::size_t k = 0; k < pt_r.size(); ++k) {
+          m_r += pt_r[k];
+          m_w += pt_w[k];
+        }
+        ss_r = sumSq(pt_r, m_r / n_pt, ss_r);
+        ss_w = sumSq(pt_w, m_w / n_pt, ss_w);
+        dof += static_cast<int>(pt_r.size()) - 1;
       }
-      dof += s.repeats - 1;
-      s.rebound_se = std::sqrt(ss_r / dof / s.repeats);
-      s.wnc_over_wn_se = std::sqrt(ss_w / dof / s.repeats);
+      if (!pooled) {
+        pt_r.clear();
+        pt_w.clear();
+        pt_delay = s.transport_delay_s;
+        pt_kp = s.kp;
+        pt_step = res.steps.size();  // this step, once considered
+      }
+      pt_r.insert(pt_r.end(), s.run_rebound.begin(), s.run_rebound.end());
+      pt_w.insert(pt_w.end(), s.run_wnc_over_wn.begin(), s.run_wnc_over_wn.end());
+      const int n_pt = static_cast<int>(pt_r.size());
+      if (pooled) {  // the means of every run at the point (one point alone: runOnce's own means)
+        double m_r = 0.0, m_w = 0.0;
+        for (int k = 0; k < n_pt; ++k) {
+          m_r += pt_r[static_cast<std::size_t>(k)];
+          m_w += pt_w[static_cast<std::size_t>(k)];
+        }
+        s.rebound = m_r / n_pt;
+        s.wnc_over_wn = m_w / n_pt;
+        s.rebound_error = std::abs(s.rebound - 1.0);
+        s.frequency_error = std::abs(s.wnc_over_wn - 1.0);
+        s.pooled_runs = n_pt;
+      }
+      const int dof_now = dof + n_pt - 1;
+      s.rebound_se = std::sqrt(sumSq(pt_r, s.rebound, ss_r) / dof_now / n_pt);
+      s.wnc_over_wn_se = std::sqrt(sumSq(pt_w, s.wnc_over_wn, ss_w) / dof_now / n_pt);
     }
-    consider(s);
+    consider(s, pooled);
+    const int dof_now = pt_r.empty() ? dof : dof + static_cast<int>(pt_r.size()) - 1;
     if (!s.ok) {
       if (it == 1) {
         res.error = "the first run failed: " + s.failure;
@@ -182,7 +246,7 @@ CalibrationResult calibrate(const config::RigConfig& cfg, const model::StewartKi
     const bool r_done = noisy && (s.rebound_error <= o.target_rebound_error || s.rebound_error <= s.rebound_se);
     const bool f_done = noisy && (!o.adjust_kp || s.frequency_error <= o.target_frequency_error ||
                                   s.frequency_error <= s.wnc_over_wn_se);
-    if (r_done && f_done && dof >= kMinNoiseStopDof) {
+    if (r_done && f_done && dof_now >= kMinNoiseStopDof) {
       res.noise_limited = true;
       break;
     }
@@ -216,10 +280,11 @@ std::string calibrationYaml(const CalibrationResult& r, const config::RigConfig&
   std::size_t runs = 0;
   for (const auto& s : r.steps) runs += s.run_seed.size();
   const int n = r.best.repeats;
-  char repeats[256] = "";
+  char repeats[512] = "";
   if (n > 1)
-    std::snprintf(repeats, sizeof repeats, "# Each iteration the mean of %d runs (new sensor noise each): R +- %.6f, wnc/wn +- %.6f (standard errors)%s.\n",
-                  n, r.best.rebound_se, r.best.wnc_over_wn_se,
+    std::snprintf(repeats, sizeof repeats, "# Each iteration the mean of %d runs (new sensor noise each%s): R +- %.6f, wnc/wn +- %.6f (standard errors)%s.\n",
+                  n, r.best.pooled_runs > n ? (", the step written held: " + std::to_string(r.best.pooled_runs) + " runs at its parameters").c_str() : "",
+                  r.best.rebound_se, r.best.wnc_over_wn_se,
                   r.noise_limited ? "; stopped where the remaining adjustment was below the standard error" : "");
   char buf[2048];
   std::snprintf(buf, sizeof buf,

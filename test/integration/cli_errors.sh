@@ -79,6 +79,8 @@ expect 4 "the first runs failed: leg_acceleration" -- calibrate --case executive
 expect 2 "--case needs KEY=VALUE\[;KEY=VALUE...\], not 'foo'" -- calibrate --case foo
 expect 2 "--case 'contact.stifnes=1': .*has no key 'contact.stifnes'" -- calibrate --case contact.stifnes=1 --out "$tmp/x.yaml"
 expect 2 "--tune-transition needs --case" -- calibrate --tune-transition --out "$tmp/x.yaml"
+expect 2 "--pool-held is for the single-case search" -- calibrate --pool-held --case contact.stiffness_N_per_m=5e4 --out "$tmp/x.yaml"
+expect 2 "--pool-held pools the repeats of a held point: it needs repeats .*not 1" -- calibrate --pool-held --repeats 1 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a whole number from 1 to 100, not '0'" -- calibrate --repeats 0 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a whole number from 1 to 100, not '-3'" -- calibrate --repeats -3 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a whole number from 1 to 100, not '2.5'" -- calibrate --repeats 2.5 --out "$tmp/x.yaml"

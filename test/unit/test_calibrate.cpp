@@ -963,3 +963,166 @@ TEST(Calibrate, InProcessANoiseFreePlantWithAMeasuredNoiseRecordedRunsOn) {
 
 }  // namespace
 }  // namespace dockhil::validation
+
+// ==== Adaptive repeats: a held point's runs pooled into one mean (session 10, helper s9x) ====
+// CalibrateOptions::pool_held_points (calibrate --pool-held, experimental, off by default).
+namespace dockhil::validation {
+namespace {
+
+/// R cycling through four values of mean 1.002 (0.2 % off, twice the 0.1 % target): the wide set
+/// (deviations -3, +3, -5, +5 e-3: sum of squares 68e-6) or the same deviations doubled (272e-6);
+/// wnc = wn. `k` counts the runs made.
+std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> heldRebounds(bool doubled,
+                                                                                                  std::size_t& k) {
+  const std::vector<double> rs =
+      doubled ? std::vector<double>{0.996, 1.008, 0.992, 1.012} : std::vector<double>{0.999, 1.005, 0.997, 1.007};
+  return [rs, &k](const config::RigConfig&, const model::StewartKinematics&) {
+    RunResult r;
+    r.metrics.ok = true;
+    r.metrics.rebound = rs[k++ % 4];
+    r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+    r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
+    return r;
+  };
+}
+
+// On prescribed runs (standard errors by hand): the 4-run mean 0.2 % off is within its standard
+// error, so the delay is held and the next iteration runs the same point. Pooled, that iteration's
+// mean is the 8 runs' and its standard error s_p / sqrt(8) with s_p^2 on 7 degrees of freedom (the
+// point's runs about their one mean): wide sqrt(136e-6 / 7 / 8) = 0.00156, below the 0.2 %, so the
+// third iteration moves the delay (longer: R > 1) and, its own 4 runs the same cycle, stops there
+// on the noise (pooled over 10 degrees of freedom); doubled sqrt(544e-6 / 56) = 0.00312, held
+// again, and at 12 runs (11 degrees of freedom, >= kMinNoiseStopDof) sqrt(816e-6 / 11 / 12) =
+// 0.00249 still holds: the noise-limited stop, the best step the 12-run one. Without the option the
+// second iteration decides on its own 4 runs (the search of before): pooled_runs 4, the spread
+// pooled over two separate means (6 degrees of freedom).
+TEST(CalibrateAdaptiveRepeats, AHeldPointsRunsArePooledIntoOneMeanWithItsStandardError) {
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+  const config::RigConfig cfg = config::loadRigConfig(ref);
+  const model::StewartGeometry geo = config::loadPlatform(cfg);
+  const model::StewartKinematics kin(geo);
+  for (const bool doubled : {false, true}) {
+    const double ss4 = doubled ? 272e-6 : 68e-6;
+    std::size_t k = 0;
+    CalibrateOptions o;
+    o.repeats = 4;
+    o.max_iterations = 3;
+    o.pool_held_points = true;
+    o.run = heldRebounds(doubled, k);
+    const CalibrationResult res = calibrate(cfg, kin, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    ASSERT_EQ(res.steps.size(), 3u);
+    EXPECT_EQ(k, 12u);
+    const CalibrationStep &s1 = res.steps[0], &s2 = res.steps[1], &s3 = res.steps[2];
+    EXPECT_EQ(s1.pooled_runs, 4);
+    EXPECT_NEAR(s1.rebound_se, std::sqrt(ss4 / 12.0), 1e-12);
+    EXPECT_EQ(s2.transport_delay_s, s1.transport_delay_s);
+    EXPECT_EQ(s2.kp, s1.kp);
+    EXPECT_EQ(s2.repeats, 4);
+    EXPECT_EQ(s2.run_rebound.size(), 4u);  // the runs made at this iteration
+    EXPECT_EQ(s2.pooled_runs, 8);
+    EXPECT_NEAR(s2.rebound, 1.002, 1e-12);
+    EXPECT_NEAR(s2.rebound_se, std::sqrt(2.0 * ss4 / 7.0 / 8.0), 1e-12);
+    EXPECT_NEAR(s2.rebound_error, 0.002, 1e-12);
+    if (doubled) {
+      EXPECT_EQ(s3.transport_delay_s, s1.transport_delay_s);
+      EXPECT_EQ(s3.pooled_runs, 12);
+      EXPECT_NEAR(s3.rebound_se, std::sqrt(3.0 * ss4 / 11.0 / 12.0), 1e-12);
+      EXPECT_TRUE(res.noise_limited);
+      EXPECT_EQ(res.best.pooled_runs, 12);  // the point's earlier, less precise means are not the best
+      EXPECT_NE(calibrationYaml(res, cfg, ref).find("the step written held: 12 runs at its parameters"), std::string::npos);
+      EXPECT_NE(calibrationYaml(res, cfg, ref).find("# dockhil-calibrate: runs 12, "), std::string::npos);
+    } else {
+      EXPECT_GT(s3.transport_delay_s, s1.transport_delay_s);  // resolved by the 8 runs: a longer delay
+      EXPECT_EQ(s3.pooled_runs, 4);                           // a new point: its own runs only
+      // The pool: the held point's 8 runs about their mean (7) and the new point's 4 about theirs (3).
+      const double m3 = (s3.run_rebound[0] + s3.run_rebound[1] + s3.run_rebound[2] + s3.run_rebound[3]) / 4.0;
+      double ss3 = 0.0;
+      for (const double x : s3.run_rebound) ss3 += (x - m3) * (x - m3);
+      EXPECT_NEAR(s3.rebound_se, std::sqrt((2.0 * ss4 + ss3) / 10.0 / 4.0), 1e-12);
+      // The new point's 4 runs are the same cycle (mean 1.002): se sqrt(204e-6 / 10 / 4) =
+      // 0.00226 > 0.002 on 10 degrees of freedom, the noise-limited stop there.
+      EXPECT_NEAR(s3.rebound, 1.002, 1e-12);
+      EXPECT_TRUE(res.noise_limited);
+    }
+  }
+  // Off (the default): the same runs, the second iteration on its own 4 runs.
+  std::size_t k = 0;
+  CalibrateOptions o;
+  o.repeats = 4;
+  o.max_iterations = 2;
+  o.run = heldRebounds(false, k);
+  const CalibrationResult res = calibrate(cfg, kin, o);
+  ASSERT_EQ(res.steps.size(), 2u);
+  EXPECT_EQ(res.steps[1].pooled_runs, 4);
+  EXPECT_NEAR(res.steps[1].rebound_se, std::sqrt(2.0 * 68e-6 / 6.0 / 4.0), 1e-12);
+}
+
+// The pooled standard error is the true one: runs whose R - 1 = 0.01 (never within the target or
+// its standard error) and wnc/wn - 1 = 0.005 carry seeded Gaussian noise of sd 0.004 and 0.003,
+// and with the delay window 0 and kp fixed every iteration runs the one point, so iteration i's
+// means pool 4 i runs. Over 2000 searches, at each iteration: the mean of the reported se^2 is
+// sigma^2 / (4 i) (s_p^2 is unbiased) within 4 of its sd (sigma^2 / (4 i) sqrt(2 / (4 i - 1) / M));
+// the mean squared error of the pooled means about the truth is sigma^2 / (4 i) too, within 4 of
+// its sd (sigma^2 / (4 i) sqrt(2 / M)): the analytic sigma / sqrt(n), not the 4 runs' sigma / 2.
+TEST(CalibrateAdaptiveRepeats, APooledHeldPointsStandardErrorIsSigmaOverTheRootOfItsRuns) {
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+  const config::RigConfig cfg = config::loadRigConfig(ref);
+  const model::StewartGeometry geo = config::loadPlatform(cfg);
+  const model::StewartKinematics kin(geo);
+  const double sr = 0.004, sw = 0.003, er = 0.01, ew = 0.005;
+  constexpr int kSearches = 2000, kIt = 3;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  double se2_r[kIt] = {}, se2_w[kIt] = {}, mse_r[kIt] = {}, mse_w[kIt] = {};
+  for (int m = 0; m < kSearches; ++m) {
+    CalibrateOptions o;
+    o.repeats = 4;
+    o.max_iterations = kIt;
+    o.max_delay_change_s = 0.0;  // the delay stays at the start
+    o.adjust_kp = false;
+    o.pool_held_points = true;
+    std::vector<double> all_r;
+    o.run = [&](const config::RigConfig&, const model::StewartKinematics&) {
+      RunResult r;
+      r.metrics.ok = true;
+      r.metrics.rebound = 1.0 + er + sr * n01(rng);
+      r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
+      r.metrics.wn_radps = 25.0;
+      r.metrics.wnc_radps = 25.0 * (1.0 + ew + sw * n01(rng));
+      all_r.push_back(r.metrics.rebound);
+      return r;
+    };
+    const CalibrationResult res = calibrate(cfg, kin, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    ASSERT_EQ(res.steps.size(), static_cast<std::size_t>(kIt));
+    for (int i = 0; i < kIt; ++i) {
+      const CalibrationStep& s = res.steps[static_cast<std::size_t>(i)];
+      ASSERT_EQ(s.pooled_runs, 4 * (i + 1));
+      ASSERT_EQ(s.transport_delay_s, res.steps[0].transport_delay_s);
+      if (m == 0) {  // by hand: the mean and the standard error of every run so far
+        double mean = 0.0, ss = 0.0;
+        for (int j = 0; j < 4 * (i + 1); ++j) mean += all_r[static_cast<std::size_t>(j)];
+        mean /= 4 * (i + 1);
+        for (int j = 0; j < 4 * (i + 1); ++j) ss += std::pow(all_r[static_cast<std::size_t>(j)] - mean, 2);
+        EXPECT_NEAR(s.rebound, mean, 1e-12);
+        EXPECT_NEAR(s.rebound_se, std::sqrt(ss / (4 * (i + 1) - 1) / (4 * (i + 1))), 1e-12);
+      }
+      se2_r[i] += s.rebound_se * s.rebound_se / kSearches;
+      se2_w[i] += s.wnc_over_wn_se * s.wnc_over_wn_se / kSearches;
+      mse_r[i] += std::pow(s.rebound - 1.0 - er, 2) / kSearches;
+      mse_w[i] += std::pow(s.wnc_over_wn - 1.0 - ew, 2) / kSearches;
+    }
+  }
+  for (int i = 0; i < kIt; ++i) {
+    const double n = 4.0 * (i + 1);
+    for (const auto& [sigma, se2, mse] : {std::tuple{sr, se2_r[i], mse_r[i]}, std::tuple{sw, se2_w[i], mse_w[i]}}) {
+      const double v = sigma * sigma / n;
+      EXPECT_NEAR(se2, v, 4.0 * v * std::sqrt(2.0 / (n - 1.0) / kSearches)) << "iteration " << i + 1;
+      EXPECT_NEAR(mse, v, 4.0 * v * std::sqrt(2.0 / kSearches)) << "iteration " << i + 1;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace dockhil::validation

@@ -51,6 +51,13 @@ struct CalibrateOptions {
   /// (calibrateJoint) likewise: every case's evaluation the mean of N runs, the search's k-th run
   /// (over all cases and evaluations, the Jacobian's too) on that case's sensor.seed + k.
   int repeats = 1;
+  /// Single-case search with repeats only, EXPERIMENTAL, off by default (`calibrate --pool-held`):
+  /// an iteration at exactly the parameters of the last one evaluated (both terms held) pools its
+  /// runs with that point's earlier ones into one mean (CalibrationStep::pooled_runs), instead of
+  /// deciding on its own N. Measured at 1 N and 0.5 N with N = 4 (docs/identification.md,
+  /// "Calibrating on a noisy sensor: repeats") it did not help: the sharper held mean starts the
+  /// search walking again on 4-run means. Off: the search of before, run for run.
+  bool pool_held_points = false;
   /// One collision–rebound run with the iteration's configuration (its compensation set);
   /// empty: in process, runValidation(cfg, kinematics, false). `dockhil calibrate --backend can`
   /// runs each over CAN, a new master session on the rig. May throw (e.g. rig::RigError when the
@@ -109,6 +116,16 @@ struct CalibrationStep {
   /// standard errors of the means, s_p / sqrt(N), with the runs' spread pooled over this and the
   /// earlier iterations: s_p^2 = sum_i sum_k (x_ik - mean_i)^2 / sum_i (N - 1) (0 for one run).
   int repeats = 1;
+  /// With repeats (single-case search): the runs the means and standard errors are over. With
+  /// CalibrateOptions::pool_held_points an iteration at exactly the parameters of the iteration before (delay and kp bit-equal: both
+  /// terms held, or the delay at its bound with kp held) pools its runs with that point's earlier
+  /// ones (adaptive repeats: the held point's mean sharpens as 1/sqrt(pooled_runs) instead of
+  /// being re-estimated from N runs), so rebound and wnc_over_wn are the means of all
+  /// pooled_runs runs at the point, the standard errors s_p / sqrt(pooled_runs), and s_p^2 the
+  /// pooled spread with the point's runs about their common mean (pooled_runs - 1 degrees of
+  /// freedom). Otherwise, and without repeats, equal to repeats. run_rebound, run_wnc_over_wn and
+  /// run_seed stay this iteration's runs (the runs made).
+  int pooled_runs = 1;
   double rebound_se = 0.0, wnc_over_wn_se = 0.0;
   std::vector<double> run_rebound, run_wnc_over_wn;  ///< each repeat's R and wnc/wn
   std::vector<std::uint64_t> run_seed;               ///< each repeat's sensor.seed
