@@ -128,6 +128,7 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
         std::printf(" %.3f/%.3f", 100 * s.rebound_error, 100 * s.frequency_error);
       else
         std::printf(" failed(%s)", s.failure.c_str());
+      if (s.ok && s.pooled_runs > s.repeats) std::printf("[%d runs]", s.pooled_runs);  // --extend-close-trials
     }
     std::printf("\n");
     std::fflush(stdout);
@@ -144,6 +145,9 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
     std::printf("  %d runs; trial steps: %zu accepted, %d refused (measured cost above the present step's by more than "
                 "%.0f standard deviations of the difference, or a case faulted)\n",
                 res.runs, res.steps.size() - 1, res.refused_trials, validation::kJointTrialRefuseZ);
+  if (o.extend_close_trials)
+    std::printf("  --extend-close-trials: %d close decisions had %d more runs per case at the present step and the trial\n",
+                res.extended_decisions, o.repeats);
   if (res.noise_limited)
     std::printf("  the step kept: every case's remaining error is below the standard error of its mean of %d runs; more "
                 "--repeats resolve smaller errors\n",
@@ -206,6 +210,9 @@ const char* calibrateUsage() {
          "                       parameters of the one before (both terms held) pools its runs\n"
          "                       with that point's into one mean. Measured: it did not help\n"
          "                       (docs/identification.md); off by default.\n"
+         "  --extend-close-trials  EXPERIMENTAL (with --case and repeats): a trial whose decision\n"
+         "                       is close gets N more runs, and the present step too, each pooled\n"
+         "                       into its point's means, before it is decided. Off by default.\n"
          "  --tune-transition    With --case: tune the lost-motion stage's transition too\n"
          "                       (compensation.lost_motion.transition_s), one value for all\n"
          "                       cases, within the loader's bounds (2 loop periods, half the\n"
@@ -261,6 +268,8 @@ int runCalibrateCommand(int argc, char** argv) {
       o.tune_transition = true;
     } else if (a == "--pool-held") {
       o.pool_held_points = true;
+    } else if (a == "--extend-close-trials") {
+      o.extend_close_trials = true;
     } else if (a == "-h" || a == "--help") {
       std::fputs(calibrateUsage(), stdout);
       std::exit(0);
@@ -271,10 +280,16 @@ int runCalibrateCommand(int argc, char** argv) {
   if (o.tune_transition && case_specs.empty())
     throw UsageError("--tune-transition needs --case (it tunes one transition over several cases)");
   if (o.pool_held_points && !case_specs.empty())
-    throw UsageError("--pool-held is for the single-case search: the joint search (--case) never evaluates a point twice");
+    throw UsageError("--pool-held is for the single-case search: the joint search (--case) evaluates a point again only "
+                     "with --extend-close-trials, which pools those runs itself");
+  if (o.extend_close_trials && case_specs.empty())
+    throw UsageError("--extend-close-trials needs --case (the single-case search has no trial steps)");
   LoadedRig loaded = loadRig(config, overrides);
   const config::RigConfig& cfg = loaded.cfg;
   o.repeats = repeats > 0 ? repeats : validation::defaultCalibrationRepeats(cfg);
+  if (o.extend_close_trials && o.repeats < 2)
+    throw UsageError("--extend-close-trials adds repeats at close decisions: it needs repeats (--repeats N > 1, or a "
+                     "configuration whose recorded F/T noise sets 4), not " + std::to_string(o.repeats));
   if (o.pool_held_points && o.repeats < 2)
     throw UsageError("--pool-held pools the repeats of a held point: it needs repeats (--repeats N > 1, or a configuration "
                      "whose recorded F/T noise sets 4), not " + std::to_string(o.repeats));

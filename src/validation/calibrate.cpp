@@ -118,6 +118,16 @@ double jointTrialAllowance(const std::vector<double>& cur, const std::vector<dou
   return kJointTrialRefuseZ * std::sqrt(v);
 }
 
+double jointTrialAllowance(const std::vector<double>& cur, const std::vector<double>& trial, const std::vector<double>& se_cur,
+                           const std::vector<double>& se_trial) {
+  double v = 0.0;
+  for (std::size_t j = 0; j < cur.size(); ++j) {
+    const double sum = cur[j] + trial[j];
+    v += sum * sum * (se_cur[j] * se_cur[j] + se_trial[j] * se_trial[j]);
+  }
+  return kJointTrialRefuseZ * std::sqrt(v);
+}
+
 int defaultCalibrationRepeats(const config::RigConfig& cfg) {
   return cfg.measured_force_noise_N > kCalibrationNoiseThresholdN ? kNoisyCalibrationRepeats : 1;
 }
@@ -468,14 +478,90 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
   };
   // With repeats: every case's pool has kMinNoiseStopDof degrees of freedom, and every case's mean
   // is within each target or within its standard error.
+  // With extend_close_trials the standard errors are each step's own (its point's pooled runs).
+  const bool extend = noisy && o.extend_close_trials;
   const auto held = [&](const JointStep& j) {
     for (std::size_t i = 0; i < j.cases.size(); ++i) {
       const CalibrationStep& s = j.cases[i];
-      if (!s.ok || pools[i].dof < kMinNoiseStopDof || std::abs(s.rebound - 1.0) > std::max(o.target_rebound_error, se_r[i]) ||
-          std::abs(s.wnc_over_wn - 1.0) > std::max(o.target_frequency_error, se_w[i]))
+      const double ser = extend ? s.rebound_se : se_r[i], sew = extend ? s.wnc_over_wn_se : se_w[i];
+      if (!s.ok || pools[i].dof < kMinNoiseStopDof || std::abs(s.rebound - 1.0) > std::max(o.target_rebound_error, ser) ||
+          std::abs(s.wnc_over_wn - 1.0) > std::max(o.target_frequency_error, sew))
         return false;
     }
     return true;
+  };
+  // extend_close_trials: every run at the present point and at the trial, per case (the same
+  // parameters, the same case), and the step's means and standard errors of them.
+  struct PointRuns {
+    std::vector<double> r, w;
+  };
+  std::vector<PointRuns> cur_pt(cases.size()), trial_pt(cases.size());
+  const auto collect = [&](const JointStep& j, std::vector<PointRuns>& pt, bool append) {
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+      if (!append) pt[i] = PointRuns{};
+      if (!j.cases[i].ok) continue;
+      pt[i].r.insert(pt[i].r.end(), j.cases[i].run_rebound.begin(), j.cases[i].run_rebound.end());
+      pt[i].w.insert(pt[i].w.end(), j.cases[i].run_wnc_over_wn.begin(), j.cases[i].run_wnc_over_wn.end());
+    }
+  };
+  const auto applyPooled = [&](JointStep& j, const std::vector<PointRuns>& pt) {
+    j.worst = 0.0;
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+      CalibrationStep& c = j.cases[i];
+      if (!c.ok || pt[i].r.empty()) {
+        j.worst = 1e300;
+        continue;
+      }
+      const int n = static_cast<int>(pt[i].r.size());
+      double mr = 0.0, mw = 0.0;
+      for (int k = 0; k < n; ++k) {
+        mr += pt[i].r[static_cast<std::size_t>(k)];
+        mw += pt[i].w[static_cast<std::size_t>(k)];
+      }
+      c.rebound = mr / n;
+      c.wnc_over_wn = mw / n;
+      c.rebound_error = std::abs(c.rebound - 1.0);
+      c.frequency_error = std::abs(c.wnc_over_wn - 1.0);
+      c.pooled_runs = n;
+      c.rebound_se = pools[i].seR(n);  // s_p / sqrt(n), the spread pooled as it stands
+      c.wnc_over_wn_se = pools[i].seW(n);
+      j.worst = std::max(j.worst, score(c, o));
+    }
+    double cost = 0.0;
+    jointResiduals(j, o, nullptr, nullptr, cost);
+    j.cost = cost;
+  };
+  const auto pointSe = [&](const JointStep& j) {  // in target units, per residual
+    std::vector<double> se(2 * cases.size());
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+      se[2 * i] = j.cases[i].rebound_se / o.target_rebound_error;
+      se[2 * i + 1] = j.cases[i].wnc_over_wn_se / o.target_frequency_error;
+    }
+    return se;
+  };
+  const auto shrunkAt = [&](const JointStep& j) {  // shrunk by the step's own standard errors
+    std::vector<double> sr(cases.size()), sw(cases.size());
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+      sr[i] = j.cases[i].rebound_se;
+      sw[i] = j.cases[i].wnc_over_wn_se;
+    }
+    double unused = 0.0;
+    return jointResiduals(j, o, &sr, &sw, unused);
+  };
+  const auto minRuns = [](const std::vector<PointRuns>& pt) {
+    std::size_t m = SIZE_MAX;
+    for (const auto& p : pt) m = std::min(m, p.r.size());
+    return m;
+  };
+  const auto maxRuns = [](const std::vector<PointRuns>& pt) {
+    std::size_t m = 0;
+    for (const auto& p : pt) m = std::max(m, p.r.size());
+    return m;
+  };
+  const auto reselectBest = [&]() {
+    res.best = res.steps.front();
+    for (const JointStep& j : res.steps)
+      if (j.worst < res.best.worst) res.best = j;
   };
   try {
     JointStep cur = eval(++evals, x);
@@ -483,6 +569,7 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
     Eigen::VectorXd r_raw = raw(cur, cur_cost);
     Eigen::VectorXd r = noisy ? shrunk(cur) : r_raw;
     cur.cost = cur_cost;
+    if (extend) collect(cur, cur_pt, false);
     res.steps.push_back(cur);
     if (report) report(cur);
     res.best = cur;
@@ -508,6 +595,11 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       return se;
     };
     for (int it = 1; it <= o.max_iterations && cur.worst > 1.0; ++it) {
+      if (extend) {  // the present point's standard errors from the pool as it stands
+        applyPooled(cur, cur_pt);
+        res.steps.back() = cur;
+        r_raw = raw(cur, cost_unused);
+      }
       if (noisy && held(cur)) break;  // what remains is below what the repeats resolve
       // With repeats the finite-difference steps are widened so that a column is a slope (see
       // kJointNoisyStepPerSe), each capped at a fraction of its parameter (jointDifferenceStep);
@@ -537,7 +629,11 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
         J = J_sum / j_count;
       }
       const Eigen::MatrixXd A = J.transpose() * J;
-      if (noisy) r = shrunk(cur);  // the residuals shrunk by the standard errors as they stand now
+      if (extend) {  // the Jacobian's runs are in the pool now too
+        applyPooled(cur, cur_pt);
+        res.steps.back() = cur;
+      }
+      if (noisy) r = extend ? shrunkAt(cur) : shrunk(cur);  // the residuals shrunk by the standard errors as they stand now
       const Eigen::VectorXd g = J.transpose() * r;
       bool accepted = false;
       for (int tries = 0; tries < 6 && !accepted; ++tries) {
@@ -553,12 +649,58 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
         double t_cost = 0.0;
         const Eigen::VectorXd rt_raw = raw(t, t_cost);
         t.cost = t_cost;
+        Eigen::VectorXd rt_raw_pooled;  // extend_close_trials: the trial's residuals of its pooled means
         // With repeats both costs are noisy: a trial is refused only when its measured cost exceeds
         // the present step's by more than jointTrialAllowance (a trial truly no better is refused at
         // the one-sided level kJointTrialRefuseZ; the standard errors those of the pools now, the
         // trial's runs in them). Without, when it is not lower.
         bool take = false;
-        if (t.worst < 1e300) {  // never a trial where a case faulted
+        if (t.worst < 1e300 && extend) {
+          // extend_close_trials: while the decision is within one standard deviation of the cost
+          // difference from its threshold, N more runs at the present point and at the trial, each
+          // pooled into its point's means (at most kJointCloseTrialMaxRepeats N runs a case and
+          // point); then decided as below on the pooled means and their own standard errors.
+          collect(t, trial_pt, false);
+          bool cur_grew = false;
+          for (;;) {
+            applyPooled(cur, cur_pt);
+            applyPooled(t, trial_pt);
+            double c_cost = 0.0, tt_cost = 0.0;
+            const Eigen::VectorXd rc = raw(cur, c_cost), rt = raw(t, tt_cost);
+            const std::vector<double> cv(rc.data(), rc.data() + rc.size()), tv(rt.data(), rt.data() + rt.size());
+            // Both points at their N runs (nothing pooled yet): the equal-se form, as without the option.
+            const bool equal_n = minRuns(cur_pt) == static_cast<std::size_t>(n_rep) &&
+                                 minRuns(trial_pt) == static_cast<std::size_t>(n_rep) && maxRuns(cur_pt) == minRuns(cur_pt) &&
+                                 maxRuns(trial_pt) == minRuns(trial_pt);
+            const double allow = equal_n ? jointTrialAllowance(cv, tv, residualSe()) : jointTrialAllowance(cv, tv, pointSe(cur), pointSe(t));
+            const double diff = t.cost - cur.cost;
+            const std::size_t cap = static_cast<std::size_t>(kJointCloseTrialMaxRepeats * n_rep);
+            if (std::abs(diff - allow) >= allow / kJointTrialRefuseZ || minRuns(cur_pt) >= cap || minRuns(trial_pt) >= cap) {
+              take = diff < allow;
+              break;
+            }
+            const JointStep ec = eval(evals, x), et = eval(evals, trial);
+            ++res.extended_decisions;
+            if (et.worst >= 1e300) break;  // the trial faulted on its extra runs: refused
+            if (ec.worst < 1e300) {
+              collect(ec, cur_pt, true);
+              cur_grew = true;
+            }
+            collect(et, trial_pt, true);
+          }
+          if (cur_grew) {  // the present step's record carries every run at it
+            applyPooled(cur, cur_pt);
+            res.steps.back() = cur;
+            if (report) report(cur);
+            reselectBest();
+          }
+          if (take) {
+            applyPooled(t, trial_pt);
+            cur_pt = trial_pt;
+            double unused = 0.0;
+            rt_raw_pooled = raw(t, unused);
+          }
+        } else if (t.worst < 1e300) {  // never a trial where a case faulted
           if (noisy) {
             const std::vector<double> cv(r_raw.data(), r_raw.data() + r_raw.size());
             const std::vector<double> tv(rt_raw.data(), rt_raw.data() + rt_raw.size());
@@ -570,13 +712,16 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
         if (take) {
           accepted = true;
           x = trial;
-          r_raw = rt_raw;
-          r = noisy ? shrunk(t) : rt_raw;
+          r_raw = extend ? rt_raw_pooled : rt_raw;
+          r = extend ? shrunkAt(t) : noisy ? shrunk(t) : rt_raw;
           cur = t;
           lambda = std::max(lambda / 3.0, noisy ? kJointNoisyLambdaMin : 1e-6);
           res.steps.push_back(cur);
           if (report) report(cur);
-          if (cur.worst < res.best.worst) res.best = cur;
+          if (extend)
+            reselectBest();
+          else if (cur.worst < res.best.worst)
+            res.best = cur;
         } else {
           ++res.refused_trials;
           lambda *= 4.0;
@@ -613,8 +758,9 @@ std::string jointCalibrationYaml(const JointCalibrationResult& r, const config::
   for (std::size_t i = 0; i < cases.size() && i < r.best.cases.size(); ++i) {
     const auto& s = r.best.cases[i];
     if (n > 1)
-      std::snprintf(buf, sizeof buf, "#   %s: R %.6f +- %.6f, e_r %.4f %%, e_f %.4f +- %.4f %%\n", cases[i].name.c_str(),
-                    s.rebound, s.rebound_se, 100 * s.rebound_error, 100 * s.frequency_error, 100 * s.wnc_over_wn_se);
+      std::snprintf(buf, sizeof buf, "#   %s: R %.6f +- %.6f, e_r %.4f %%, e_f %.4f +- %.4f %%%s\n", cases[i].name.c_str(),
+                    s.rebound, s.rebound_se, 100 * s.rebound_error, 100 * s.frequency_error, 100 * s.wnc_over_wn_se,
+                    s.pooled_runs > n ? (" (the mean of " + std::to_string(s.pooled_runs) + " runs at the step)").c_str() : "");
     else
       std::snprintf(buf, sizeof buf, "#   %s: R %.6f, e_r %.4f %%, e_f %.4f %%\n", cases[i].name.c_str(), s.rebound,
                     100 * s.rebound_error, 100 * s.frequency_error);

@@ -81,6 +81,8 @@ expect 2 "--case 'contact.stifnes=1': .*has no key 'contact.stifnes'" -- calibra
 expect 2 "--tune-transition needs --case" -- calibrate --tune-transition --out "$tmp/x.yaml"
 expect 2 "--pool-held is for the single-case search" -- calibrate --pool-held --case contact.stiffness_N_per_m=5e4 --out "$tmp/x.yaml"
 expect 2 "--pool-held pools the repeats of a held point: it needs repeats .*not 1" -- calibrate --pool-held --repeats 1 --out "$tmp/x.yaml"
+expect 2 "--extend-close-trials needs --case" -- calibrate --extend-close-trials --out "$tmp/x.yaml"
+expect 2 "--extend-close-trials adds repeats at close decisions: it needs repeats .*not 1" -- calibrate --extend-close-trials --repeats 1 --case contact.stiffness_N_per_m=5e4 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a whole number from 1 to 100, not '0'" -- calibrate --repeats 0 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a whole number from 1 to 100, not '-3'" -- calibrate --repeats -3 --out "$tmp/x.yaml"
 expect 2 "--repeats needs a whole number from 1 to 100, not '2.5'" -- calibrate --repeats 2.5 --out "$tmp/x.yaml"

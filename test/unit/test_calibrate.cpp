@@ -1124,5 +1124,123 @@ TEST(CalibrateAdaptiveRepeats, APooledHeldPointsStandardErrorIsSigmaOverTheRootO
   }
 }
 
+
+// The allowance for unequal standard errors (extend_close_trials): equal ones give the exact form
+// of jointTrialAllowance; unequal ones, measured on draws with known standard errors (a trial
+// truly no better, the present step's se half the trial's: it pooled 4 times the runs), refuse
+// near the one-sided level Phi(-2) = 2.275 %: within 1 % of it (the approximation leaves out the
+// correlation of t - c and t + c; the rate it gives is printed).
+TEST(CalibrateAdaptiveRepeats, TheAllowanceForUnequalStandardErrors) {
+  const std::vector<double> mu{0.0, 0.0, 3.0, -5.0}, se{1.0, 0.5, 2.0, 1.0};
+  std::vector<double> c{0.3, -1.0, 2.0, -4.0}, t{1.0, 0.2, 3.5, -6.0};
+  EXPECT_NEAR(jointTrialAllowance(c, t, se, se), jointTrialAllowance(c, t, se), 1e-12 * jointTrialAllowance(c, t, se));
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const int draws = 20000;
+  int refused = 0;
+  std::vector<double> se_c(se.size());
+  for (std::size_t j = 0; j < se.size(); ++j) se_c[j] = 0.5 * se[j];
+  for (int d = 0; d < draws; ++d) {
+    double cc = 0.0, tc = 0.0;
+    for (std::size_t j = 0; j < mu.size(); ++j) {
+      c[j] = mu[j] + se_c[j] * n01(rng);
+      t[j] = mu[j] + se[j] * n01(rng);
+      cc += c[j] * c[j];
+      tc += t[j] * t[j];
+    }
+    if (tc - cc >= jointTrialAllowance(c, t, se_c, se)) ++refused;
+  }
+  const double rate = static_cast<double>(refused) / draws;
+  std::printf("  unequal se (1 : 2): refused %.4f of trials truly no better (Phi(-2) = 0.02275)\n", rate);
+  EXPECT_NEAR(rate, 0.02275, 0.01);
+}
+
+// extend_close_trials on scripted runs (sd 1 % on R, 10 target units a 4-run mean: close decisions
+// are common): in every search that extended a decision, each accepted step's means are those of
+// every run made at its parameters (by hand from the runs' log, exactly the same delay, S(s) and
+// damping), their count its pooled_runs (more than 4 where the present step was extended), and
+// its standard error s_p / sqrt(pooled_runs) with s_p^2 the spread of a prefix of the search's
+// evaluations (each 4-run evaluation's sum of squares about its own mean, 3 degrees of freedom).
+// The runs counted are the runs made.
+TEST(CalibrateAdaptiveRepeats, AnExtendedDecisionPoolsEveryRunAtThePresentStep) {
+  const TwoCases tc;
+  const model::StewartKinematics kin(tc.geo);
+  int extended = 0, pooled_steps = 0;
+  for (int m = 0; m < 200 && extended < 20; ++m) {
+    Scripted sc(tc.c0, 0.01, 500 + static_cast<std::uint64_t>(m));
+    CalibrateOptions o;
+    o.repeats = 4;
+    o.max_iterations = 2;
+    o.adjust_kp = false;
+    o.extend_close_trials = true;
+    o.run = sc.run();
+    const JointCalibrationResult res = calibrateJoint({{"start", &tc.c0, &kin}}, o);
+    ASSERT_TRUE(res.error.empty()) << res.error;
+    ASSERT_EQ(static_cast<std::size_t>(res.runs), sc.runs.size());
+    if (res.extended_decisions == 0) continue;
+    ++extended;
+    // Every evaluation is 4 consecutive runs (one case): the pooled spread of its first G.
+    std::vector<double> sp;  // sp[G - 1]
+    double ss = 0.0;
+    for (std::size_t e = 0; 4 * e + 3 < sc.runs.size(); ++e) {
+      double mean = 0.0;
+      for (std::size_t k = 0; k < 4; ++k) mean += sc.runs[4 * e + k].rebound / 4.0;
+      for (std::size_t k = 0; k < 4; ++k) ss += std::pow(sc.runs[4 * e + k].rebound - mean, 2);
+      sp.push_back(std::sqrt(ss / (3.0 * static_cast<double>(e + 1))));
+    }
+    for (const JointStep& j : res.steps) {
+      const CalibrationStep& s = j.cases[0];
+      double sum = 0.0;
+      int n = 0;
+      for (const auto& r : sc.runs)
+        if (r.delay == j.transport_delay_s && r.fp == j.platform_frequency_hz && r.zeta == j.platform_damping_ratio) {
+          sum += r.rebound;
+          ++n;
+        }
+      ASSERT_EQ(s.pooled_runs, n);
+      EXPECT_NEAR(s.rebound, sum / n, 1e-12);
+      if (n > 4) ++pooled_steps;
+      bool found = false;
+      for (const double x : sp) found = found || std::abs(s.rebound_se * std::sqrt(static_cast<double>(n)) - x) < 1e-12;
+      EXPECT_TRUE(found) << "se " << s.rebound_se << " over " << n << " runs is no prefix's s_p / sqrt(n)";
+    }
+  }
+  EXPECT_GE(extended, 20);
+  EXPECT_GT(pooled_steps, 0);
+}
+
+// extend_close_trials where no decision is close is the search without it, run for run: on
+// scripted runs (sd 0.4 %) every search with no extended decision has the same steps, bit for
+// bit, as the same search with the option off.
+TEST(CalibrateAdaptiveRepeats, WithoutACloseDecisionTheExtendedSearchIsTheSearchOfBefore) {
+  const TwoCases tc;
+  const model::StewartKinematics kin(tc.geo);
+  int compared = 0;
+  for (int m = 0; m < 40; ++m) {
+    JointCalibrationResult r[2];
+    for (const bool ext : {false, true}) {
+      Scripted sc(tc.c0, 0.004, 900 + static_cast<std::uint64_t>(m));
+      CalibrateOptions o;
+      o.repeats = 4;
+      o.max_iterations = 3;
+      o.adjust_kp = false;
+      o.extend_close_trials = ext;
+      o.run = sc.run();
+      r[ext ? 1 : 0] = calibrateJoint({{"start", &tc.c0, &kin}}, o);
+    }
+    if (r[1].extended_decisions > 0) continue;
+    ++compared;
+    ASSERT_EQ(r[0].steps.size(), r[1].steps.size());
+    EXPECT_EQ(r[0].runs, r[1].runs);
+    EXPECT_EQ(r[0].refused_trials, r[1].refused_trials);
+    for (std::size_t i = 0; i < r[0].steps.size(); ++i) {
+      EXPECT_EQ(r[0].steps[i].transport_delay_s, r[1].steps[i].transport_delay_s);
+      EXPECT_EQ(r[0].steps[i].platform_frequency_hz, r[1].steps[i].platform_frequency_hz);
+      EXPECT_EQ(r[0].steps[i].cases[0].rebound, r[1].steps[i].cases[0].rebound);
+    }
+    EXPECT_EQ(r[0].best.transport_delay_s, r[1].best.transport_delay_s);
+  }
+  EXPECT_GE(compared, 10);
+}
 }  // namespace
 }  // namespace dockhil::validation

@@ -58,6 +58,14 @@ struct CalibrateOptions {
   /// "Calibrating on a noisy sensor: repeats") it did not help: the sharper held mean starts the
   /// search walking again on 4-run means. Off: the search of before, run for run.
   bool pool_held_points = false;
+  /// Joint search with repeats only, EXPERIMENTAL, off by default (`calibrate --case ...
+  /// --extend-close-trials`): when a trial's decision is close (its cost difference within one
+  /// standard deviation of the allowance), N more runs at the present step and at the trial, each
+  /// pooled into its point's means (the same parameters and case; at most
+  /// kJointCloseTrialMaxRepeats N runs a case and point), and the decision taken again on the
+  /// pooled means and their own standard errors s_p / sqrt(runs). The present step keeps its runs
+  /// while it stays the present step. Off: the search of before, run for run.
+  bool extend_close_trials = false;
   /// One collision–rebound run with the iteration's configuration (its compensation set);
   /// empty: in process, runValidation(cfg, kinematics, false). `dockhil calibrate --backend can`
   /// runs each over CAN, a new master session on the rig. May throw (e.g. rig::RigError when the
@@ -123,8 +131,11 @@ struct CalibrationStep {
   /// being re-estimated from N runs), so rebound and wnc_over_wn are the means of all
   /// pooled_runs runs at the point, the standard errors s_p / sqrt(pooled_runs), and s_p^2 the
   /// pooled spread with the point's runs about their common mean (pooled_runs - 1 degrees of
-  /// freedom). Otherwise, and without repeats, equal to repeats. run_rebound, run_wnc_over_wn and
-  /// run_seed stay this iteration's runs (the runs made).
+  /// freedom). In the joint search with CalibrateOptions::extend_close_trials the runs pooled at
+  /// the step's parameters for its case (its own evaluation's and the extra runs of close
+  /// decisions), the standard errors s_p / sqrt(pooled_runs) with s_p pooled as for the search.
+  /// Otherwise, and without repeats, equal to repeats. run_rebound, run_wnc_over_wn and run_seed
+  /// stay the runs of the step's own evaluation.
   int pooled_runs = 1;
   double rebound_se = 0.0, wnc_over_wn_se = 0.0;
   std::vector<double> run_rebound, run_wnc_over_wn;  ///< each repeat's R and wnc/wn
@@ -181,6 +192,8 @@ struct JointCalibrationResult {
   /// Trial steps refused (a case faulted there, or its cost exceeded the present step's plus the
   /// allowance); with accepted steps (steps.size() - 1) the trials the search made.
   int refused_trials = 0;
+  /// extend_close_trials: how often a close decision had N more runs made at both points.
+  int extended_decisions = 0;
   int runs = 0;  ///< collision-rebound runs made (every evaluation, Jacobian ones too; none for a case out of range, a failed case's up to its failure)
   std::string error;
 };
@@ -229,6 +242,18 @@ inline constexpr double kJointTrialRefuseZ = 2.0;
 /// by a margin well above the allowance is refused.
 [[nodiscard]] double jointTrialAllowance(const std::vector<double>& cur, const std::vector<double>& trial,
                                          const std::vector<double>& se);
+
+/// calibrateJoint with extend_close_trials: the allowance when the two steps' standard errors
+/// differ (their points pooled different numbers of runs): kJointTrialRefuseZ
+/// sqrt(sum (t + c)^2 (se_cur^2 + se_trial^2)), the variance of (t - c)(t + c) with the sums held.
+/// Equal standard errors give jointTrialAllowance's exact form; unequal ones an approximation
+/// (t - c and t + c then correlate by se_trial^2 - se_cur^2, which it leaves out).
+[[nodiscard]] double jointTrialAllowance(const std::vector<double>& cur, const std::vector<double>& trial,
+                                         const std::vector<double>& se_cur, const std::vector<double>& se_trial);
+
+/// calibrateJoint with extend_close_trials: a point's runs a case stop growing at this many times
+/// CalibrateOptions::repeats.
+inline constexpr int kJointCloseTrialMaxRepeats = 4;
 
 /// calibrateJoint with repeats: the Levenberg-Marquardt damping's start and floor (without
 /// repeats 1e-2 and 1e-6). Measured at 0.5 N, 4 repeats, three cases, seeds 100/110/120: floor 1
