@@ -2,6 +2,10 @@
 # for the targets that parse URDF files (kinematics, contact). Never a PUBLIC dependency.
 add_library(dockhil_urdf_capture INTERFACE)
 target_include_directories(dockhil_urdf_capture INTERFACE ${PROJECT_SOURCE_DIR}/src)
+# Private, header-only: printf-style formatting into a whole std::string (common/text_format.h),
+# for the writers of files whose fields are user-given (identify's and calibrate's YAML).
+add_library(dockhil_text_format INTERFACE)
+target_include_directories(dockhil_text_format INTERFACE ${PROJECT_SOURCE_DIR}/src)
 
 add_subdirectory(contact)
 add_subdirectory(model)

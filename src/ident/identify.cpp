@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "common/text_format.h"
 #include "dockhil/exec/executive.h"
 #include "dockhil/exec/loop_runner.h"
 #include "dockhil/model/lost_motion.h"
@@ -347,7 +348,7 @@ std::string compensationYaml(const IdentifyResult& r, const std::string& base_co
                 r.order == 4 ? "\n#   a structural resonance above the band (not part of S(s)); see the legs" : "");
   std::string out = buf;
   out += legs;
-  std::snprintf(buf, sizeof buf,
+  out += common::formatText(
                 "include: %s\n"
                 "compensation:\n"
                 "  platform:\n"
@@ -355,7 +356,6 @@ std::string compensationYaml(const IdentifyResult& r, const std::string& base_co
                 "    damping_ratio: %.6f\n"
                 "    delay_s: %.7f\n",
                 base_config.c_str(), r.wn_hz, r.zeta, r.delay_s);
-  out += buf;
   if (r.estimator) {
     std::snprintf(buf, sizeof buf,
                   "  estimator_bandwidth_hz: %.6g\n"

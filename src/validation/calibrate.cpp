@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <Eigen/Dense>
 
+#include "common/text_format.h"
 #include "dockhil/model/lost_motion.h"
 
 namespace dockhil::validation {
@@ -290,14 +291,13 @@ std::string calibrationYaml(const CalibrationResult& r, const config::RigConfig&
   std::size_t runs = 0;
   for (const auto& s : r.steps) runs += s.run_seed.size();
   const int n = r.best.repeats;
-  char repeats[512] = "";
+  std::string repeats;
   if (n > 1)
-    std::snprintf(repeats, sizeof repeats, "# Each iteration the mean of %d runs (new sensor noise each%s): R +- %.6f, wnc/wn +- %.6f (standard errors)%s.\n",
+    repeats = common::formatText("# Each iteration the mean of %d runs (new sensor noise each%s): R +- %.6f, wnc/wn +- %.6f (standard errors)%s.\n",
                   n, r.best.pooled_runs > n ? (", the step written held: " + std::to_string(r.best.pooled_runs) + " runs at its parameters").c_str() : "",
                   r.best.rebound_se, r.best.wnc_over_wn_se,
                   r.noise_limited ? "; stopped where the remaining adjustment was below the standard error" : "");
-  char buf[2048];
-  std::snprintf(buf, sizeof buf,
+  return common::formatText(
                 "# The compensation as `dockhil calibrate` left it: %zu runs of the collision-rebound\n"
                 "# experiment, best e_r %.4f %%, e_f %.4f %% (R %.6f), %s.\n"
                 "%s"
@@ -308,9 +308,8 @@ std::string calibrationYaml(const CalibrationResult& r, const config::RigConfig&
                 "  transport_delay_s: %.7f\n"
                 "  kp: %.6f\n",
                 runs, 100 * r.best.rebound_error, 100 * r.best.frequency_error, r.best.rebound,
-                r.converged ? "targets met" : "targets NOT met", repeats, cfg.file.c_str(), cfg.compensation.transport_delay_s * 1e3,
+                r.converged ? "targets met" : "targets NOT met", repeats.c_str(), cfg.file.c_str(), cfg.compensation.transport_delay_s * 1e3,
                 cfg.compensation.kp, runs, r.converged ? "yes" : "no", base_config.c_str(), r.transport_delay_s, r.kp);
-  return buf;
 }
 
 namespace {
@@ -746,27 +745,24 @@ std::string jointCalibrationYaml(const JointCalibrationResult& r, const config::
                      " cases (" + std::to_string(r.steps.size()) + " accepted steps), " +
                      (r.converged ? "targets met" : "targets NOT met") + ":\n" +
                      "# dockhil-calibrate: runs " + std::to_string(r.runs) + ", targets_met " + (r.converged ? "yes" : "no") + "\n";
-  char buf[512];
   const int n = r.best.cases.empty() ? 1 : r.best.cases.front().repeats;
   if (n > 1) {
-    std::snprintf(buf, sizeof buf, "# Each case's evaluation the mean of %d runs (new sensor noise each), +- its standard error%s.\n", n,
+    text += common::formatText("# Each case's evaluation the mean of %d runs (new sensor noise each), +- its standard error%s.\n", n,
                   r.noise_limited ? "; every remaining error of the step written below its standard error" : "");
-    text += buf;
     text += "# The step written: the accepted one whose worst mean error was lowest, chosen on noisy means\n"
             "# (its figures read better than a fresh set of runs at it would; dockhil validate --repeat checks them).\n";
   }
   for (std::size_t i = 0; i < cases.size() && i < r.best.cases.size(); ++i) {
     const auto& s = r.best.cases[i];
     if (n > 1)
-      std::snprintf(buf, sizeof buf, "#   %s: R %.6f +- %.6f, e_r %.4f %%, e_f %.4f +- %.4f %%%s\n", cases[i].name.c_str(),
+      text += common::formatText("#   %s: R %.6f +- %.6f, e_r %.4f %%, e_f %.4f +- %.4f %%%s\n", cases[i].name.c_str(),
                     s.rebound, s.rebound_se, 100 * s.rebound_error, 100 * s.frequency_error, 100 * s.wnc_over_wn_se,
                     s.pooled_runs > n ? (" (the mean of " + std::to_string(s.pooled_runs) + " runs at the step)").c_str() : "");
     else
-      std::snprintf(buf, sizeof buf, "#   %s: R %.6f, e_r %.4f %%, e_f %.4f %%\n", cases[i].name.c_str(), s.rebound,
+      text += common::formatText("#   %s: R %.6f, e_r %.4f %%, e_f %.4f %%\n", cases[i].name.c_str(), s.rebound,
                     100 * s.rebound_error, 100 * s.frequency_error);
-    text += buf;
   }
-  std::snprintf(buf, sizeof buf,
+  text += common::formatText(
                 "# Started from %s: transport delay %.4f ms, S(s) %.4f Hz, zeta %.4f.\n"
                 "include: %s\n"
                 "compensation:\n"
@@ -779,11 +775,7 @@ std::string jointCalibrationYaml(const JointCalibrationResult& r, const config::
                 cfg.file.c_str(), cfg.compensation.transport_delay_s * 1e3, cfg.compensation.platform.natural_frequency_hz,
                 cfg.compensation.platform.damping_ratio, base_config.c_str(), r.best.transport_delay_s, r.best.kp,
                 r.best.platform_frequency_hz, r.best.platform_damping_ratio, cfg.compensation.platform.delay_s);
-  text += buf;
-  if (r.tuned_transition) {
-    std::snprintf(buf, sizeof buf, "  lost_motion:\n    transition_s: %.17g\n", r.best.lost_motion_transition);
-    text += buf;
-  }
+  if (r.tuned_transition) text += common::formatText("  lost_motion:\n    transition_s: %.17g\n", r.best.lost_motion_transition);
   return text;
 }
 

@@ -15,6 +15,8 @@
 #include <utility>
 #include <vector>
 
+#include <unistd.h>
+
 #include "dockhil/ident/identify.h"
 #include "dockhil/validation/calibrate.h"
 
@@ -1318,5 +1320,68 @@ TEST(CalibrateAdaptiveRepeats, WithoutACloseDecisionTheExtendedSearchIsTheSearch
   }
   EXPECT_GE(compared, 10);
 }
+}  // namespace
+}  // namespace dockhil::validation
+
+// The written files are whole whatever the length of their user-given fields: a base file deep in
+// a directory tree (a path of more than 700 characters) and a case name of 600 characters. The
+// writers formatted into fixed buffers (512 bytes for the joint calibration's lines) and cut such
+// a text short without a word: the include line, and the compensation block behind it, lost.
+// Against the values put in: every writer's file read back by the configuration loader.
+namespace dockhil::validation {
+namespace {
+
+TEST(CalibrationFiles, AreWrittenWholeBehindALongIncludePathAndCaseName) {
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
+  std::filesystem::path dir = std::filesystem::temp_directory_path() / ("dockhil_test_long_paths_" + std::to_string(::getpid()));
+  for (const char c : {'a', 'b', 'c'}) dir /= std::string(240, c);
+  std::filesystem::create_directories(dir);
+  const std::string base = (dir / "base.yaml").string();
+  ASSERT_GT(base.size(), 700u);
+  std::ofstream(base) << "include: " << ref << "\n";
+  const config::RigConfig c0 = config::loadRigConfig(ref);
+  const std::string case_name = "contact.stiffness_N_per_m=" + std::string(560, '5') + "e-556";
+  ASSERT_GE(case_name.size(), 580u);
+  const auto written = [&](const std::string& name, const std::string& text) {
+    const std::string path = (dir / name).string();
+    std::ofstream(path) << text;
+    EXPECT_NE(text.find("include: " + base + "\n"), std::string::npos) << name;
+    return config::loadRigConfig(path);
+  };
+
+  JointCalibrationResult j;
+  j.best.transport_delay_s = 3.1235e-3;
+  j.best.kp = 0.987654;
+  j.best.platform_frequency_hz = 14.123456;
+  j.best.platform_damping_ratio = 0.654321;
+  j.best.cases.resize(2);
+  for (auto& s : j.best.cases) s.repeats = 4;
+  const std::vector<CalibrationCase> cases = {{"start", {}}, {case_name, {}}};
+  const std::string jt = jointCalibrationYaml(j, c0, cases, base);
+  EXPECT_NE(jt.find("#   " + case_name + ": R "), std::string::npos);
+  const config::RigConfig jc = written("joint.yaml", jt);
+  EXPECT_DOUBLE_EQ(jc.compensation.transport_delay_s, 3.1235e-3);
+  EXPECT_DOUBLE_EQ(jc.compensation.kp, 0.987654);
+  EXPECT_DOUBLE_EQ(jc.compensation.platform.natural_frequency_hz, 14.123456);
+  EXPECT_DOUBLE_EQ(jc.compensation.platform.damping_ratio, 0.654321);
+
+  CalibrationResult s;
+  s.transport_delay_s = 3.7654e-3;
+  s.kp = 1.012345;
+  const config::RigConfig sc = written("single.yaml", calibrationYaml(s, c0, base));
+  EXPECT_DOUBLE_EQ(sc.compensation.transport_delay_s, 3.7654e-3);
+  EXPECT_DOUBLE_EQ(sc.compensation.kp, 1.012345);
+
+  ident::IdentifyResult id;
+  id.wn_hz = 13.654321;
+  id.zeta = 0.712345;
+  id.delay_s = 2.6543e-3;
+  const config::RigConfig ic = written("identified.yaml", ident::compensationYaml(id, base));
+  EXPECT_DOUBLE_EQ(ic.compensation.platform.natural_frequency_hz, 13.654321);
+  EXPECT_DOUBLE_EQ(ic.compensation.platform.damping_ratio, 0.712345);
+  EXPECT_DOUBLE_EQ(ic.compensation.platform.delay_s, 2.6543e-3);
+  std::filesystem::remove_all(std::filesystem::temp_directory_path() / ("dockhil_test_long_paths_" + std::to_string(::getpid())));
+}
+
 }  // namespace
 }  // namespace dockhil::validation
