@@ -74,13 +74,14 @@ ShapeSpec readShape(Reader s, const std::string& base_dir, const std::string& cu
 
 }  // namespace
 
-std::vector<ShapeSpec> readShapes(Reader& r, const std::string& base_dir, const std::string& curvature_unused) {
+std::vector<ShapeSpec> readShapes(Reader& r, const std::string& base_dir, const std::string& curvature_unused,
+                                  const std::string* fixed_to) {
   std::vector<ShapeSpec> out;
   if (r.has("urdf")) {
     const std::string urdf = resolve(base_dir, r.string("urdf"));
     const std::string link = r.string("link");
     try {
-      out = contact::loadUrdfCollision(urdf, link);
+      out = fixed_to != nullptr ? contact::loadUrdfFixedCollision(urdf, link, *fixed_to) : contact::loadUrdfCollision(urdf, link);
     } catch (const contact::ContactError& e) {
       r.fail("urdf", e.what());
     }

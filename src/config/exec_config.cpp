@@ -71,7 +71,10 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
         &model::PlatformCollision::base_plate_error, "the base link", &p.base_plate_radius_m, &p.base_plate_thickness_m);
   if (i.has("frame")) {
     Reader f = i.child("frame");
-    p.frame_shapes = readShapes(f, base_dir, "the interference check (a frame part's distance, no contact law)");
+    // A link of a URDF is a fixed part posed in the base frame by its fixed joints up to the
+    // URDF's root, or to base_link in the platform URDF (a link that moves, the top's or a leg's,
+    // is refused: loadUrdfFixedCollision).
+    bool platform_urdf = false;
     if (f.has("urdf") && !platform.urdf_path.empty()) {
       const std::string file = f.string("urdf");
       const std::filesystem::path at = std::filesystem::path(file).is_absolute() ? std::filesystem::path(file)
@@ -79,8 +82,11 @@ void readInterference(Reader i, const std::string& base_dir, const contact::Geom
       std::error_code e1, e2;
       const auto a = std::filesystem::weakly_canonical(at, e1);
       const auto b = std::filesystem::weakly_canonical(platform.urdf_path, e2);
-      if (!e1 && !e2 && a == b) p.frame_platform_links.push_back(f.string("link"));
+      platform_urdf = !e1 && !e2 && a == b;
     }
+    const std::string fixed_to = platform_urdf ? model::StewartGeometry{}.base_frame : std::string();
+    p.frame_shapes = readShapes(f, base_dir, "the interference check (a frame part's distance, no contact law)", &fixed_to);
+    if (platform_urdf) p.frame_platform_links.push_back(f.string("link"));
     for (const auto& shape : p.frame_shapes) {
       if (!interferenceShape(shape)) {
         f.fail("", "shape '" + shape.name + "' is a " + contact::toString(shape.type) +

@@ -445,8 +445,41 @@ PlatformCollisionSource platformCollision(const RigConfig& cfg) {
 
 std::string uncheckedCollisionNote(const RigConfig& cfg, const model::StewartGeometry& geometry) {
   const SafetyConfig& s = cfg.executive.safety;
-  std::string note = model::uncheckedCollision(geometry.collision, s.frame_platform_links);
+  const model::PlatformCollision& pc = geometry.collision;
+  std::string note = model::uncheckedCollision(pc, s.frame_platform_links);
   if (!note.empty() && !s.interference) note += "; no interference check is configured (executive.safety.interference)";
+  if (!s.interference) return note;
+  // A part the check sizes from a key (a size from the URDF that it cannot take, or smaller than
+  // the URDF's, would have been refused or is the URDF's): the URDF's <collision> of that part
+  // that the check does not take is not checked.
+  const std::string key = "executive.safety.interference.";
+  const auto add = [&](const std::string& text) { note += (note.empty() ? "" : "; ") + text; };
+  const auto part = [&](const std::string& error, const std::string& what, const std::string& keys) {
+    if (!error.empty()) {
+      add("the interference check sizes " + what + " by " + keys + " and does not check the platform URDF's <collision> there, which it cannot take (" +
+          error + ")");
+    }
+  };
+  const auto smaller = [&](double given, double urdf, const std::string& what, const std::string& k) {
+    if (urdf > 0.0 && given < urdf) {
+      std::ostringstream t;
+      t << pc.urdf_path << ": the interference check takes " << what << " as " << key << k << " = " << given
+        << " m, less than the URDF's <collision> (" << urdf << " m): the URDF's geometry beyond it is not checked";
+      add(t.str());
+    }
+  };
+  part(pc.legs_error, "the legs", key + "leg_radius_m");
+  part(pc.top_plate_error, "the top plate", key + "top_plate");
+  part(pc.base_plate_error, "the base plate", key + "base_plate");
+  if (pc.legs_error.empty()) smaller(s.leg_radius_m, pc.leg_radius_m, "the legs' radius", "leg_radius_m");
+  if (pc.top_plate_error.empty()) {
+    smaller(s.top_plate_radius_m, pc.top_plate_radius_m, "the top plate's radius", "top_plate.radius_m");
+    smaller(s.top_plate_thickness_m, pc.top_plate_thickness_m, "the top plate's thickness", "top_plate.thickness_m");
+  }
+  if (pc.base_plate_error.empty()) {
+    smaller(s.base_plate_radius_m, pc.base_plate_radius_m, "the base plate's radius", "base_plate.radius_m");
+    smaller(s.base_plate_thickness_m, pc.base_plate_thickness_m, "the base plate's thickness", "base_plate.thickness_m");
+  }
   return note;
 }
 

@@ -144,7 +144,10 @@ TriangleMesh coneShellMesh(double R, double r, double h, int n) {
   return m;
 }
 
-std::vector<ShapeSpec> loadUrdfCollision(const std::string& urdf_path, const std::string& link_name) {
+namespace {
+
+/// The URDF's model, whole (urdfdom's diagnostics captured); throws ContactError.
+urdf::ModelInterfaceSharedPtr parseUrdfFile(const std::string& urdf_path) {
   std::ifstream f(urdf_path);
   if (!f) throw ContactError("cannot open URDF '" + urdf_path + "'");
   const std::string xml((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -160,7 +163,13 @@ std::vector<ShapeSpec> loadUrdfCollision(const std::string& urdf_path, const std
   if (parsed.errors)
     throw ContactError("URDF '" + urdf_path + "': urdfdom reported errors and dropped what it could not read (" + parsed.messages +
                        "); expected a URDF it reads whole");
-  urdf::LinkConstSharedPtr link = model->getLink(link_name);
+  return model;
+}
+
+/// The <collision> elements of `link_name` in `model`, posed in the link's frame.
+std::vector<ShapeSpec> collisionShapes(const urdf::ModelInterface& model, const std::string& urdf_path,
+                                       const std::string& link_name) {
+  urdf::LinkConstSharedPtr link = model.getLink(link_name);
   if (!link) throw ContactError("URDF '" + urdf_path + "': no link '" + link_name + "'");
   if (link->collision_array.empty()) throw ContactError("URDF '" + urdf_path + "': link '" + link_name + "' has no <collision>");
   const std::filesystem::path dir = std::filesystem::path(urdf_path).parent_path();
@@ -209,6 +218,57 @@ std::vector<ShapeSpec> loadUrdfCollision(const std::string& urdf_path, const std
     }
     out.push_back(s);
   }
+  return out;
+}
+
+const char* jointTypeName(int type) {
+  switch (type) {
+    case urdf::Joint::REVOLUTE: return "revolute";
+    case urdf::Joint::CONTINUOUS: return "continuous";
+    case urdf::Joint::PRISMATIC: return "prismatic";
+    case urdf::Joint::FLOATING: return "floating";
+    case urdf::Joint::PLANAR: return "planar";
+    case urdf::Joint::FIXED: return "fixed";
+    default: return "unknown";
+  }
+}
+
+}  // namespace
+
+std::vector<ShapeSpec> loadUrdfCollision(const std::string& urdf_path, const std::string& link_name) {
+  const urdf::ModelInterfaceSharedPtr model = parseUrdfFile(urdf_path);
+  return collisionShapes(*model, urdf_path, link_name);
+}
+
+std::vector<ShapeSpec> loadUrdfFixedCollision(const std::string& urdf_path, const std::string& link_name,
+                                              const std::string& root) {
+  const urdf::ModelInterfaceSharedPtr model = parseUrdfFile(urdf_path);
+  std::vector<ShapeSpec> out = collisionShapes(*model, urdf_path, link_name);
+  const std::string top = root.empty() ? (model->getRoot() ? model->getRoot()->name : std::string()) : root;
+  if (!model->getLink(top)) throw ContactError("URDF '" + urdf_path + "': no link '" + top + "' (the frame the part is posed in)");
+  // link_in_top: the fixed joints' origins composed from the link up to `top` (a fixed joint's
+  // child frame is its origin in the parent's frame).
+  model::Pose link_in_top;
+  std::string at = link_name;
+  for (std::size_t depth = 0; at != top; ++depth) {
+    const urdf::LinkConstSharedPtr l = model->getLink(at);
+    const urdf::JointConstSharedPtr j = l ? l->parent_joint : nullptr;
+    if (!j || depth > model->links_.size()) {
+      throw ContactError("URDF '" + urdf_path + "': link '" + link_name + "' is not below link '" + top + "' (its chain ends at '" +
+                         at + "'); expected a link fixed to '" + top + "'");
+    }
+    if (j->type != urdf::Joint::FIXED) {
+      throw ContactError("URDF '" + urdf_path + "': link '" + link_name + "' moves with joint '" + j->name + "' (" +
+                         jointTypeName(j->type) + ", from link '" + j->parent_link_name + "') below '" + top +
+                         "': not a fixed part of the rig; expected only fixed joints from '" + top + "' to '" + link_name + "'");
+    }
+    const urdf::Pose& o = j->parent_to_joint_origin_transform;
+    const model::Pose joint_in_parent{Vec3(o.position.x, o.position.y, o.position.z),
+                                      model::Quat(o.rotation.w, o.rotation.x, o.rotation.y, o.rotation.z).normalized()};
+    link_in_top = joint_in_parent * link_in_top;
+    at = j->parent_link_name;
+  }
+  for (ShapeSpec& s : out) s.pose = link_in_top * s.pose;
   return out;
 }
 

@@ -366,6 +366,7 @@ struct LegSpan {
   double from = 0.0, to = 0.0;
   bool moves = false;
   std::string link;
+  double radius = 0.0;
 };
 
 /// A `<collision>` cylinder of a leg link (`link_in_base`: its frame at zero joint values) whose
@@ -387,7 +388,7 @@ LegSpan legCylinder(const urdf::Link& link, const urdf::Collision& c, const Isom
              " off the leg's axis and along " + fmtVec(d) + " in the base frame, where the leg's axis is " + fmtVec(axis) +
              "; expected " + what);
   }
-  return {along - 0.5 * cyl.length, along + 0.5 * cyl.length, false, link.name};
+  return {along - 0.5 * cyl.length, along + 0.5 * cyl.length, false, link.name, cyl.radius};
 }
 
 std::string fmtNum(double x) {
@@ -396,59 +397,36 @@ std::string fmtNum(double x) {
   return s.str();
 }
 
-/// The leg's cylinders against the capsule between its joint centres (the interference check's):
-/// `l0` the tip's distance at zero slide, `lower`/`upper` the slide's limits. A cylinder beyond
-/// either joint centre at some point of the stroke leaves that part of the leg unchecked; a leg
-/// partly uncovered at home (mid-stroke) is a URDF whose cylinders are not this leg's. Each
-/// within kLegSpanToleranceM; refused otherwise, naming the link or the leg.
-void checkLegSpans(std::vector<LegSpan> spans, double l0, double lower, double upper, const std::string& tip,
-                   const std::string& slide, const Reporter& rep) {
+/// The leg's cylinders against the capsule between its joint centres (the interference check's,
+/// of radius `capsule_r`, the legs' largest): `l0` the tip's distance at zero slide,
+/// `lower`/`upper` the slide's limits. A cylinder past a joint centre by e at some point of the
+/// stroke stays inside the capsule's hemispherical end while its rim, at hypot(e, r) from that
+/// centre, does; farther out (beyond kLegSpanToleranceM) that part of the leg would go unchecked
+/// and the leg is refused, naming the link. A leg partly without cylinders is not refused: the
+/// capsule covers it whole, more than the URDF says is there.
+void checkLegSpans(const std::vector<LegSpan>& spans, double l0, double lower, double capsule_r, const std::string& slide,
+                   const Reporter& rep) {
   const double tol = kLegSpanToleranceM;
-  const std::string expected = "; expected the leg's cylinders between its joint centres (the interference check takes the "
-                               "leg as the capsule between them), within " + fmtNum(tol) + " m";
+  const std::string expected = "; expected the leg's cylinders inside the capsule between its joint centres that the "
+                               "interference check takes (radius " + fmtNum(capsule_r) + " m, the legs' largest), within " +
+                               fmtNum(tol) + " m";
   for (const LegSpan& s : spans) {
-    // The housing's stays, the rod's moves with the slide: their worst ends over the stroke.
-    const double lo = s.from + (s.moves ? lower : 0.0);
+    // The housing's ends stay, the rod's move with the slide: their worst over the stroke.
+    const double behind = -(s.from + (s.moves ? lower : 0.0));
     // The tip: the rod's moves with it, the housing's nearest at the shortest leg.
-    const double tip_end = s.moves ? l0 : l0 + lower;
-    if (lo < -tol) {
-      rep.fail("link '" + s.link + "': <collision> cylinder reaches " + fmtNum(-lo) + " m behind the universal joint's centre" +
-               (s.moves ? " with joint '" + slide + "' at its lower limit" : std::string()) + " (it spans " + fmtNum(s.from) +
-               " .. " + fmtNum(s.to) + " m along the leg at zero slide)" + expected);
+    const double beyond = s.to - (s.moves ? l0 : l0 + lower);
+    const std::string spans_text = " (it spans " + fmtNum(s.from) + " .. " + fmtNum(s.to) + " m along the leg at zero slide, radius " +
+                                   fmtNum(s.radius) + " m)";
+    if (behind > 0.0 && std::hypot(behind, s.radius) > capsule_r + tol) {
+      rep.fail("link '" + s.link + "': <collision> cylinder reaches " + fmtNum(behind) + " m behind the universal joint's centre" +
+               (s.moves ? " with joint '" + slide + "' at its lower limit" : std::string()) + ", its rim " +
+               fmtNum(std::hypot(behind, s.radius)) + " m from that centre" + spans_text + expected);
     }
-    if (s.to - tip_end > tol) {
-      rep.fail("link '" + s.link + "': <collision> cylinder reaches " + fmtNum(s.to - tip_end) +
-               " m beyond the spherical joint's centre" +
+    if (beyond > 0.0 && std::hypot(beyond, s.radius) > capsule_r + tol) {
+      rep.fail("link '" + s.link + "': <collision> cylinder reaches " + fmtNum(beyond) + " m beyond the spherical joint's centre" +
                (s.moves ? std::string() : " of the shortest leg (" + fmtNum(l0 + lower) + " m, joint '" + slide + "' at its lower limit)") +
-               " (it spans " + fmtNum(s.from) + " .. " + fmtNum(s.to) + " m along the leg at zero slide)" + expected);
+               ", its rim " + fmtNum(std::hypot(beyond, s.radius)) + " m from that centre" + spans_text + expected);
     }
-  }
-  // At home: the leg from 0 to its length covered.
-  const double mid = 0.5 * (lower + upper);
-  const double length = l0 + mid;
-  for (LegSpan& s : spans) {
-    if (s.moves) {
-      s.from += mid;
-      s.to += mid;
-    }
-  }
-  std::sort(spans.begin(), spans.end(), [](const LegSpan& x, const LegSpan& y) { return x.from < y.from; });
-  double reach = 0.0;
-  std::string links;
-  for (const LegSpan& s : spans) links += (links.empty() ? "'" : ", '") + s.link + "'";
-  for (const LegSpan& s : spans) {
-    if (s.from > reach + tol) break;
-    reach = std::max(reach, s.to);
-  }
-  if (reach < length - tol) {
-    double next = length;
-    for (const LegSpan& s : spans) {
-      if (s.from > reach) {
-        next = std::min(next, s.from);
-      }
-    }
-    rep.fail("leg chain to '" + tip + "': at home (mid-stroke, " + fmtNum(length) + " m between its joint centres) its <collision> cylinders (" +
-             links + ") leave " + fmtNum(reach) + " .. " + fmtNum(next) + " m along the leg uncovered" + expected);
   }
 }
 
@@ -594,6 +572,12 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   std::array<std::string, kNumLegs> anchor_names;
   std::set<std::string> used_joints;
   std::vector<std::string> legs_with_collision;  // per leg: its cylinder link if it has <collision>, else ""
+  struct LegSpans {  // per leg: its cylinders, checked against the capsule of the legs' largest radius
+    std::vector<LegSpan> spans;
+    double l0 = 0.0, lower = 0.0;
+    std::string slide;
+  };
+  std::array<LegSpans, kNumLegs> leg_spans;
   std::set<std::string> checked_links = {base, top};  // whose <collision> the interference check takes
   std::string first_leg_links, last_leg_links;
   for (std::size_t i = 0; i < kNumLegs; ++i) {
@@ -690,9 +674,9 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
           radius = std::max(radius, static_cast<const urdf::Cylinder&>(*col->geometry).radius);
         }
       }
-      if (!spans.empty()) checkLegSpans(spans, l0, lim.lower, lim.upper, c.leg_tip_link, slide.name, rep);
+      leg_spans[i] = {std::move(spans), l0, lim.lower, slide.name};
       geometry.collision.leg_radius_m = std::max(geometry.collision.leg_radius_m, radius);
-      legs_with_collision.push_back(spans.empty() ? std::string() : slide.parent_link_name);
+      legs_with_collision.push_back(leg_spans[i].spans.empty() ? std::string() : slide.parent_link_name);
     } catch (const GeometryError& e) {
       if (geometry.collision.legs_error.empty()) geometry.collision.legs_error = e.what();
       legs_with_collision.push_back(slide.parent_link_name);  // counted as with: the error says why
@@ -726,6 +710,13 @@ StewartGeometry loadStewartUrdf(const std::string& urdf_path, const std::array<L
   checkAnchorSet(top_anchors, anchor_names, "top", rep);
   // The legs' collision geometry: all six legs or none.
   PlatformCollision& pc = geometry.collision;
+  for (std::size_t i = 0; i < kNumLegs && pc.legs_error.empty(); ++i) {
+    try {
+      checkLegSpans(leg_spans[i].spans, leg_spans[i].l0, leg_spans[i].lower, pc.leg_radius_m, leg_spans[i].slide, rep);
+    } catch (const GeometryError& e) {
+      pc.legs_error = e.what();
+    }
+  }
   for (std::size_t i = 0; i < kNumLegs && pc.legs_error.empty(); ++i) {
     if (pc.leg_radius_m > 0.0 && legs_with_collision[i].empty()) {
       const auto with = std::find_if(legs_with_collision.begin(), legs_with_collision.end(), [](const std::string& n) { return !n.empty(); });

@@ -20,7 +20,7 @@ dockhil_add_test(NAME test_stop_phases SOURCES test_stop_phases.cpp LIBS dockhil
 dockhil_add_test(NAME test_contact_interference SOURCES test_contact_interference.cpp LIBS dockhil::exec dockhil::validation ALLOC_COUNTER LABELS unit)
 # The platform URDF's <collision> as the interference check takes it: leg cylinders along the
 # prismatic axis and between the joint centres, collision on links the check does not take.
-dockhil_add_test(NAME test_urdf_collision SOURCES test_urdf_collision.cpp LIBS dockhil::config dockhil::kinematics LABELS unit)
+dockhil_add_test(NAME test_urdf_collision SOURCES test_urdf_collision.cpp LIBS dockhil::config dockhil::kinematics dockhil::exec LABELS unit)
 dockhil_add_test(NAME test_config SOURCES test_config.cpp LIBS dockhil::config LABELS unit)
 dockhil_add_test(NAME test_analysis SOURCES test_analysis.cpp LIBS dockhil::validation LABELS unit)
 dockhil_add_test(NAME test_can_port SOURCES test_can_port.cpp LIBS dockhil::io ALLOC_COUNTER LABELS unit)

@@ -12,11 +12,13 @@
 #include <iomanip>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
 
 #include "dockhil/config/rig_config.h"
+#include "dockhil/exec/safety.h"
 #include "dockhil/model/stewart.h"
 
 namespace {
@@ -206,7 +208,10 @@ TEST_F(UrdfCollision, ALegsCylindersLieAlongItsPrismaticJointsAxisNotItsLinksZ) 
   EXPECT_LT((across.home_top_in_base.position_m - ref.home_top_in_base.position_m).norm(), 1e-9);
 }
 
-TEST_F(UrdfCollision, ALegsCylindersSpanItsJointCentresWithinTheTolerance) {
+TEST_F(UrdfCollision, ALegsCylindersLieInsideTheCapsuleBetweenItsJointCentres) {
+  // The capsule's radius R is the legs' largest, the housings' 0.03 m; a cylinder of radius r past
+  // a joint centre by e has its far rim hypot(e, r) from that centre, inside the capsule's
+  // hemispherical end while that is <= R (+ the 1 mm tolerance: 0.031 m).
   const double tol = model::kLegSpanToleranceM;
   EXPECT_EQ(load("ref", Variant{}).collision.legs_error, "");
   const auto error = [&](const std::string& name, Variant v) { return load(name, v).collision.legs_error; };
@@ -216,58 +221,71 @@ TEST_F(UrdfCollision, ALegsCylindersSpanItsJointCentresWithinTheTolerance) {
   v.rod_to = -0.5 * tol;
   v.housing_from = 0.5 * tol;
   EXPECT_EQ(error("within", v), "");
-  // The housing past the shortest leg's tip (by 50 mm): that end of it outside the capsule.
+  // The housing (r = R = 0.03) past the shortest leg's tip: 7.5 mm is inside (hypot 0.030923 m),
+  // 8.1 mm outside (hypot 0.031074 m > 0.031); 50 mm far outside (its rim 0.0583 m out).
   v = Variant{};
+  v.housing_to = 0.0075;
+  EXPECT_EQ(error("housing_7_5mm", v), "");
+  v.housing_to = 0.0081;
+  std::string e = error("housing_8_1mm", v);
+  EXPECT_TRUE(has(e, "link 'leg1_cyl': <collision> cylinder reaches 0.0081 m beyond the spherical joint's centre of the shortest leg")) << e;
+  EXPECT_TRUE(has(e, "its rim 0.031074")) << e;
+  EXPECT_TRUE(has(e, "inside the capsule between its joint centres that the interference check takes (radius 0.03 m")) << e;
   v.housing_to = 0.05;
-  std::string e = error("long_housing", v);
+  e = error("long_housing", v);
   EXPECT_TRUE(has(e, "link 'leg1_cyl': <collision> cylinder reaches 0.05")) << e;
-  EXPECT_TRUE(has(e, "beyond the spherical joint's centre of the shortest leg")) << e;
-  EXPECT_TRUE(has(e, "the leg as the capsule between them")) << e;
-  // Twice the tolerance is refused, the measure beside it (2 mm).
-  v.housing_to = 2 * tol;
-  EXPECT_TRUE(has(error("long_housing2", v), "reaches 0.002 m beyond")) << error("long_housing2", v);
-  // The housing behind the universal joint (40 mm, a trunnion mount's rear end).
+  EXPECT_TRUE(has(e, "its rim 0.0583095 m from that centre")) << e;
+  // The housing behind the universal joint (40 mm, a trunnion mount's rear end): rim 0.05 m out.
   v = Variant{};
   v.housing_from = -0.04;
   e = error("rear_housing", v);
-  EXPECT_TRUE(has(e, "link 'leg1_cyl': <collision> cylinder reaches 0.04 m behind the universal joint's centre")) << e;
-  // The rod past its tip (20 mm).
+  EXPECT_TRUE(has(e, "link 'leg1_cyl': <collision> cylinder reaches 0.04 m behind the universal joint's centre, its rim 0.05 m")) << e;
+  // ... 7.5 mm behind: inside the end.
+  v.housing_from = -0.0075;
+  EXPECT_EQ(error("rear_housing_7_5mm", v), "");
+  // The rod (r = 0.02) past its tip: 20 mm is inside (hypot 0.028284 < R, the review's case: it
+  // had been refused), 23 mm too (0.030480), 25 mm outside (0.032016).
   v = Variant{};
   v.rod_from = v.rod_to = 0.02;
-  e = error("long_rod", v);
-  EXPECT_TRUE(has(e, "link 'leg1_rod': <collision> cylinder reaches 0.02 m beyond the spherical joint's centre")) << e;
+  EXPECT_EQ(error("rod_20mm", v), "");
+  EXPECT_EQ(load("rod_20mm_radius", v).collision.leg_radius_m, 0.03);
+  v.rod_from = v.rod_to = 0.023;
+  EXPECT_EQ(error("rod_23mm", v), "");
+  v.rod_from = v.rod_to = 0.025;
+  e = error("rod_25mm", v);
+  EXPECT_TRUE(has(e, "link 'leg1_rod': <collision> cylinder reaches 0.025 m beyond the spherical joint's centre, its rim 0.0320156")) << e;
   // A rod so long that it passes the universal joint at the shortest leg: from 0.2 m at zero
-  // slide, 0.05 m behind at the lower limit (-0.25).
+  // slide, 0.05 m behind at the lower limit (-0.25), rim hypot(0.05, 0.02) = 0.0538516 m.
   v = Variant{};
   const double l0 = load("l0", Variant{}).legs[0].min_length_m + kStroke;
   v.rod_from = 0.2 - (l0 - 2 * kStroke);
   e = error("rod_behind", v);
   EXPECT_TRUE(has(e, "link 'leg1_rod'")) << e;
-  EXPECT_TRUE(has(e, "behind the universal joint's centre with joint 'leg1_slide' at its lower limit")) << e;
-  // A short housing: at home the leg uncovered from its end (0.6 m) to the rod's start (L0 - 0.5).
+  EXPECT_TRUE(has(e, "behind the universal joint's centre with joint 'leg1_slide' at its lower limit, its rim 0.0538516")) << e;
+  // A leg partly without cylinders (a short housing, a rod short of the tip) is taken: the
+  // capsule covers the whole leg, more than the URDF says is there (conservative).
   v = Variant{};
   v.housing_to = 0.6 - (l0 - kStroke);
-  e = error("gap", v);
-  std::ostringstream gap;
-  gap << "leave 0.6 .. " << l0 - 2 * kStroke << " m along the leg uncovered";
-  EXPECT_TRUE(has(e, "leg chain to 'leg1_tip': at home (mid-stroke, ")) << e;
-  EXPECT_TRUE(has(e, gap.str())) << e << " / " << gap.str();
-  // A rod short of the tip (30 mm): the leg's end uncovered.
+  EXPECT_EQ(error("gap", v), "");
+  EXPECT_EQ(load("gap_radius", v).collision.leg_radius_m, 0.03);
   v = Variant{};
   v.rod_to = -0.03;
-  e = error("short_rod", v);
-  std::ostringstream end;
-  end << "leave " << l0 - 0.03 << " .. " << l0 << " m along the leg uncovered";
-  EXPECT_TRUE(has(e, end.str())) << e << " / " << end.str();
-  // Through a rig: refused at the key that takes the legs' radius; taken with the key given.
+  EXPECT_EQ(error("short_rod", v), "");
+  // Through a rig: refused at the key that takes the legs' radius; taken with the key given,
+  // with the note that the URDF's leg geometry is not checked.
   v = Variant{};
   v.housing_to = 0.05;
   const std::string text = platformUrdf(v);
   e = rigError(rig("span_rig", text, "    interference: {min_clearance_m: 0.02}\n"));
   EXPECT_TRUE(has(e, "executive.safety.interference.leg_radius_m: not given")) << e;
   EXPECT_TRUE(has(e, "link 'leg1_cyl': <collision> cylinder reaches 0.05")) << e;
-  EXPECT_EQ(rigError(rig("span_rig_keyed", text, "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.03}\n")), "");
-  EXPECT_EQ(rigError(rig("span_rig_off", text, "")), "");
+  std::string note;
+  EXPECT_EQ(rigError(rig("span_rig_keyed", text, "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.03}\n"), &note), "");
+  EXPECT_TRUE(has(note, "the interference check sizes the legs by executive.safety.interference.leg_radius_m and does not check "
+                        "the platform URDF's <collision> there")) << note;
+  EXPECT_TRUE(has(note, "link 'leg1_cyl': <collision> cylinder reaches 0.05")) << note;
+  EXPECT_EQ(rigError(rig("span_rig_off", text, ""), &note), "");
+  EXPECT_EQ(note, "");  // no check, nothing sized by a key
 }
 
 TEST_F(UrdfCollision, CollisionOnLinksTheCheckDoesNotTakeIsRefusedWhereItTakesSizesAndNotedOtherwise) {
@@ -318,20 +336,17 @@ TEST_F(UrdfCollision, CollisionOnLinksTheCheckDoesNotTakeIsRefusedWhereItTakesSi
   EXPECT_EQ(rigError(rig("nocheck", text, ""), &note), "");
   EXPECT_TRUE(has(note, "links 'bracket', 'top_anchor3' have <collision>")) << note;
   EXPECT_TRUE(has(note, "no interference check is configured (executive.safety.interference)")) << note;
-  // The bracket read as an interference frame part from this very URDF is checked: only the
-  // anchor is left, and the check still refuses it.
-  // (Read from another file with the same text, the bracket of the platform URDF stays unchecked.)
-  e = rigError(rig("framed_elsewhere", text, "    interference: {min_clearance_m: 0.02, frame: {urdf: " + urdf + ", link: bracket}}\n"));
-  EXPECT_TRUE(has(e, "links 'bracket', 'top_anchor3' have <collision>")) << e;
-  const std::string framed_urdf = (tmpDir() / "framed.urdf").string();  // the rig's platform URDF (rig() writes it)
-  e = rigError(rig("framed", text, "    interference: {min_clearance_m: 0.02, frame: {urdf: " + framed_urdf + ", link: bracket}}\n"));
-  EXPECT_TRUE(has(e, "link 'top_anchor3' has <collision>")) << e;
-  EXPECT_FALSE(has(e, "'bracket'")) << e;
-  const std::string bracket_only = platformUrdf(v);
-  const std::string urdf2 = write("framed2.urdf", bracket_only);
-  std::string rig2 = rig("framed2", bracket_only, "    interference: {min_clearance_m: 0.02, frame: {urdf: " + urdf2 + ", link: bracket}}\n");
-  EXPECT_EQ(rigError(rig2, &note), "");
-  EXPECT_EQ(note, "");
+  // The bracket read as an interference frame part, from this very URDF or another: it moves
+  // with the top (its chain to base_link passes the floating joint), not a fixed frame part.
+  for (const bool same : {true, false}) {
+    const std::string frame_urdf = same ? (tmpDir() / "framed.urdf").string() : urdf;  // rig() writes framed.urdf
+    const std::string rig_file = rig("framed", text, "    interference: {min_clearance_m: 0.02, frame: {urdf: " + frame_urdf + ", link: bracket}}\n");
+    e = rigError(rig_file);
+    EXPECT_TRUE(has(e, rig_file + ":")) << e;
+    EXPECT_TRUE(has(e, "executive.safety.interference.frame.urdf: ")) << e;
+    EXPECT_TRUE(has(e, "link 'bracket' moves with joint 'top_floating' (floating, from link 'base_link') below 'base_link': not a "
+                       "fixed part of the rig")) << e;
+  }
   // The reference URDF: nothing to say.
   EXPECT_EQ(rigError(rig("reference", platformUrdf(Variant{}), ""), &note), "");
   EXPECT_EQ(note, "");
@@ -343,6 +358,126 @@ TEST_F(UrdfCollision, CollisionOnLinksTheCheckDoesNotTakeIsRefusedWhereItTakesSi
   e = rigError(rig("mesh_base_check", platformUrdf(mesh), "    interference: {min_clearance_m: 0.02}\n"));
   EXPECT_TRUE(has(e, "base_plate")) << e;
   EXPECT_TRUE(has(e, "link 'base_link': <collision> is a mesh")) << e;
+}
+
+/// The smallest clearance of the interference check (the rig's sizes and frame parts) with the
+/// platform at its home pose, and its two parts' names.
+std::string homeClearance(const std::string& rig_path, double* clearance) {
+  const config::RigConfig cfg = config::loadRigConfig(rig_path);
+  const model::StewartGeometry g = config::loadPlatform(cfg);
+  exec::InterferenceConfig ic = exec::interferenceSizes(cfg.executive.safety);
+  for (const auto& shape : cfg.executive.safety.frame_shapes) ic.parts.push_back({"frame." + shape.name, shape, false, false});
+  exec::InterferenceCheck check(ic, g);
+  const exec::InterferenceCheck::Result r = check.check(g.home_top_in_base);
+  *clearance = r.clearance_m;
+  return std::string(check.name(r.part_a)) + " " + check.name(r.part_b);
+}
+
+TEST_F(UrdfCollision, AFramePartReadFromAUrdfIsPosedByItsFixedJointsAndALinkThatMovesIsRefused) {
+  // A column beside leg 1 (its middle about (0.68, -0.33, 0.55)), two fixed joints from
+  // base_link: a mount at (0.82, -0.33, 0) turned 90 deg about z, the column 0.08 m along the
+  // mount's -y, i.e. at (0.90, -0.33, 0) in the base frame; its box 0.02 x 0.06 x 0.3 m centred
+  // 0.5 m up, turned with the mount: 0.06 m along the base's x, 0.02 m along its y.
+  Variant v;
+  v.extra =
+      "  <link name=\"mount\"/>\n"
+      "  <joint name=\"mount_fixed\" type=\"fixed\"><parent link=\"base_link\"/><child link=\"mount\"/>"
+      "<origin xyz=\"0.82 -0.33 0\" rpy=\"0 0 " + num(kPi / 2.0) + "\"/></joint>\n"
+      "  <link name=\"column\"><collision><origin xyz=\"0 0 0.5\"/><geometry><box size=\"0.02 0.06 0.3\"/></geometry>"
+      "</collision></link>\n"
+      "  <joint name=\"column_fixed\" type=\"fixed\"><parent link=\"mount\"/><child link=\"column\"/>"
+      "<origin xyz=\"0 -0.08 0\"/></joint>\n";
+  const std::string text = platformUrdf(v);
+  const std::string urdf = (tmpDir() / "column.urdf").string();  // the rig's platform URDF (rig() writes it)
+  const std::string framed = rig("column", text, "    interference: {min_clearance_m: 0.0, frame: {urdf: " + urdf + ", link: column}}\n");
+  // The same column as a hand-placed shape in the base frame.
+  const std::string placed = rig("column_placed", platformUrdf(Variant{}),
+                                 "    interference: {min_clearance_m: 0.0, frame: {shapes: [{name: column_0, type: box, "
+                                 "size_m: [0.06, 0.02, 0.3], pose: {position_m: [0.90, -0.33, 0.5]}}]}}\n");
+  const config::RigConfig cfg = config::loadRigConfig(framed);
+  ASSERT_EQ(cfg.executive.safety.frame_shapes.size(), 1u);
+  const model::Pose& pose = cfg.executive.safety.frame_shapes[0].pose;
+  EXPECT_LT((pose.position_m - Vec3(0.90, -0.33, 0.5)).norm(), 1e-12) << pose.position_m.transpose();
+  EXPECT_LT((pose.orientation * Vec3::UnitX() - Vec3::UnitY()).norm(), 1e-12);
+  EXPECT_LT((pose.orientation * Vec3::UnitZ() - Vec3::UnitZ()).norm(), 1e-12);
+  double d_framed = -1.0, d_placed = -2.0;
+  const std::string parts_framed = homeClearance(framed, &d_framed);
+  const std::string parts_placed = homeClearance(placed, &d_placed);
+  EXPECT_EQ(parts_framed, "leg1 frame.column_0");
+  EXPECT_EQ(parts_placed, parts_framed);
+  EXPECT_NEAR(d_framed, d_placed, 1e-9);
+  // By hand: leg 1 from (cos -12 deg, sin -12 deg, 0) to 0.6 (cos -50 deg, sin -50 deg) + 1.1 z
+  // (the home pose), the box's distance from that segment minimised over 400001 points of it,
+  // less the 0.03 m radius: 0.050742 m (0.060863 m with the box not turned by the mount; not
+  // the column at the base frame's origin, the old reading, some 0.75 m from every leg).
+  EXPECT_NEAR(d_framed, 0.050742, 2e-6);
+  // Counted as checked: the URDF's sizes taken, no note.
+  std::string note = "?";
+  EXPECT_EQ(rigError(framed, &note), "");
+  EXPECT_EQ(note, "");
+  // A link below a joint that moves is refused at frame.urdf, naming the link and the joint: a
+  // leg's clamp (prismatic leg1_slide), the top plate itself (floating).
+  v.extra += "  <link name=\"leg1_clamp\"><collision><geometry><sphere radius=\"0.04\"/></geometry></collision></link>\n"
+             "  <joint name=\"leg1_clamp_fixed\" type=\"fixed\"><parent link=\"leg1_rod\"/><child link=\"leg1_clamp\"/></joint>\n";
+  const std::string clamped = platformUrdf(v);
+  for (const auto& [link, joint] : {std::pair<std::string, std::string>{"leg1_clamp", "'leg1_slide' (prismatic, from link 'leg1_cyl')"},
+                                    std::pair<std::string, std::string>{"top_link", "'top_floating' (floating, from link 'base_link')"}}) {
+    const std::string rig_file = rig("moving_" + link, clamped, "    interference: {min_clearance_m: 0.0, leg_radius_m: 0.03, frame: {urdf: " +
+                                                                 (tmpDir() / ("moving_" + link + ".urdf")).string() + ", link: " + link + "}}\n");
+    const std::string e = rigError(rig_file);
+    EXPECT_TRUE(has(e, rig_file + ":")) << e;
+    EXPECT_TRUE(has(e, "executive.safety.interference.frame.urdf: ")) << e;
+    EXPECT_TRUE(has(e, "link '" + link + "' moves with joint " + joint + " below 'base_link': not a fixed part of the rig")) << e;
+  }
+  // Another URDF (the rig's frame): posed up to its root.
+  const std::string frame_urdf = write("frame.urdf",
+                                       "<?xml version=\"1.0\"?>\n<robot name=\"frame\">\n  <link name=\"floor\"/>\n"
+                                       "  <link name=\"post\"><collision><origin xyz=\"0 0 0.5\"/><geometry><box size=\"0.06 0.02 0.3\"/>"
+                                       "</geometry></collision></link>\n"
+                                       "  <joint name=\"post_fixed\" type=\"fixed\"><parent link=\"floor\"/><child link=\"post\"/>"
+                                       "<origin xyz=\"0.90 -0.33 0\"/></joint>\n</robot>\n");
+  const std::string other = rig("column_other", platformUrdf(Variant{}),
+                                "    interference: {min_clearance_m: 0.0, frame: {urdf: " + frame_urdf + ", link: post}}\n");
+  double d_other = -3.0;
+  EXPECT_EQ(homeClearance(other, &d_other), "leg1 frame.post_0");
+  EXPECT_NEAR(d_other, d_placed, 1e-9);
+}
+
+TEST_F(UrdfCollision, GeometryOnAPartSizedByAKeyThatTheCheckDoesNotTakeIsNoted) {
+  // A second <collision> on top_link (a 0.2 m box bracket): with the top plate from the URDF
+  // refused; with top_plate given, the run is allowed and the note says the bracket is unchecked.
+  std::string text = platformUrdf(Variant{});
+  const std::string top = "length=\"0.04\"/></geometry></collision>";
+  ASSERT_TRUE(has(text, top));
+  text.replace(text.find(top), top.size(),
+               top + "<collision><origin xyz=\"0.3 0 0.1\"/><geometry><box size=\"0.2 0.2 0.2\"/></geometry></collision>");
+  std::string e = rigError(rig("top_two", text, "    interference: {min_clearance_m: 0.02}\n"));
+  EXPECT_TRUE(has(e, "link 'top_link' has 2 <collision> elements")) << e;
+  std::string note;
+  e = rigError(rig("top_two_keyed", text, "    interference: {min_clearance_m: 0.02, top_plate: {radius_m: 0.65, thickness_m: 0.04}}\n"), &note);
+  EXPECT_EQ(e, "");
+  EXPECT_TRUE(has(note, "the interference check sizes the top plate by executive.safety.interference.top_plate and does not check the "
+                        "platform URDF's <collision> there, which it cannot take (")) << note;
+  EXPECT_TRUE(has(note, "top_two_keyed.urdf: link 'top_link' has 2 <collision> elements")) << note;
+  EXPECT_FALSE(has(note, "legs")) << note;
+  // Without a check nothing is sized by a key (and nothing is checked): no such note.
+  EXPECT_EQ(rigError(rig("top_two_off", text, ""), &note), "");
+  EXPECT_EQ(note, "");
+  // A key smaller than the URDF's part: the URDF's geometry beyond it is unchecked, noted; the
+  // URDF's own sizes as keys (the seed-000 scenarios'): nothing to say.
+  const std::string ref = platformUrdf(Variant{});
+  EXPECT_EQ(rigError(rig("thin_legs", ref, "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.02, base_plate: {thickness_m: 0.04}}\n"), &note), "");
+  EXPECT_TRUE(has(note, "thin_legs.urdf: the interference check takes the legs' radius as executive.safety.interference.leg_radius_m = "
+                        "0.02 m, less than the URDF's <collision> (0.03 m): the URDF's geometry beyond it is not checked")) << note;
+  EXPECT_TRUE(has(note, "the base plate's thickness as executive.safety.interference.base_plate.thickness_m = 0.04 m, less than the "
+                        "URDF's <collision> (0.05 m)")) << note;
+  EXPECT_FALSE(has(note, "top plate")) << note;
+  EXPECT_EQ(rigError(rig("same_keys", ref,
+                         "    interference: {min_clearance_m: 0.02, leg_radius_m: 0.03, top_plate: {radius_m: 0.65, thickness_m: 0.04},\n"
+                         "                   base_plate: {radius_m: 1.05, thickness_m: 0.05}}\n"),
+                     &note),
+            "");
+  EXPECT_EQ(note, "");
 }
 
 }  // namespace

@@ -25,8 +25,12 @@ namespace dockhil::config {
 /// elements) and `shapes` (inline, as a mechanism's); at least one shape. Other keys are left to
 /// the caller. `curvature_unused` non-empty: a shape's `curvature_radius_m` does not act there
 /// (it acts only through Hertz's K from the radii) and is refused, the text naming what ignores it.
+/// `fixed_to` non-null: the link is a fixed part posed in the frame of link *fixed_to ("" for the
+/// URDF's root) by its fixed joints, refused at `urdf` if it hangs off a moving joint
+/// (contact::loadUrdfFixedCollision); null: posed in the link's own frame (a mechanism's body).
 [[nodiscard]] std::vector<contact::ShapeSpec> readShapes(Reader& r, const std::string& base_dir,
-                                                         const std::string& curvature_unused = {});
+                                                         const std::string& curvature_unused = {},
+                                                         const std::string* fixed_to = nullptr);
 
 /// Whether the contact law reads the mechanisms' `material`: only a hertz or hunt_crossley law
 /// without a `stiffness` does (K from the two materials, seed 000 eq. 13).

@@ -55,7 +55,8 @@ struct SafetyConfig {
   double top_plate_opening_radius_m = 0.0;  ///< optional top_plate.opening_radius_m (0: solid; exec/interference.h)
   double base_plate_radius_m = 1.05, base_plate_thickness_m = 0.05;
   /// Optional interference.frame: the rig's fixed structure, shapes posed in the platform base
-  /// frame (bounded primitives only); empty = none.
+  /// frame (bounded primitives only; a URDF link's posed by its fixed joints up to the URDF's
+  /// root, base_link in the platform URDF, one below a moving joint refused); empty = none.
   std::vector<contact::ShapeSpec> frame_shapes;
   /// The link interference.frame reads when its `urdf` is the platform URDF (its <collision> is
   /// then checked, model::uncheckedCollision); empty otherwise.

@@ -98,9 +98,11 @@ struct RigConfig {
 [[nodiscard]] PlatformCollisionSource platformCollision(const RigConfig& cfg);
 
 /// The start-up note on the platform URDF's `<collision>` that the interference check does not
-/// take (model::uncheckedCollision, less the links interference.frame reads from that URDF), for
-/// the programs to print once; "" when there is none. (An interference check that takes a size
-/// from the URDF refuses such a URDF instead: readInterference.)
+/// take (model::uncheckedCollision, less the links interference.frame reads from that URDF) and,
+/// with an interference check, on the parts it sizes by a key: their URDF <collision> it cannot
+/// take (PlatformCollision's *_error) or a key smaller than the URDF's size, said to be unchecked;
+/// for the programs to print once; "" when there is none. (An interference check that takes a
+/// size from the URDF refuses such a URDF instead: readInterference.)
 [[nodiscard]] std::string uncheckedCollisionNote(const RigConfig& cfg, const model::StewartGeometry& geometry);
 
 /// Fills cfg.plant.A_in_base from the platform's home pose when platform.mated_at_home.

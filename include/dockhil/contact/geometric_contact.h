@@ -270,6 +270,12 @@ struct TriangleMesh {
 /// The `<collision>` elements of one URDF link as shapes (sphere, box, cylinder, mesh; posed in
 /// the link frame, mesh files resolved against the URDF's directory); throws ContactError.
 [[nodiscard]] std::vector<ShapeSpec> loadUrdfCollision(const std::string& urdf_path, const std::string& link);
+/// The same posed in the frame of link `root` above it ("" for the URDF's root link), composing
+/// the origins of the fixed joints between them: a fixed part of the rig (interference.frame).
+/// A link below `root` by a joint that is not fixed (it moves), or not below `root`, is refused
+/// (ContactError naming the link and that joint); throws ContactError as loadUrdfCollision.
+[[nodiscard]] std::vector<ShapeSpec> loadUrdfFixedCollision(const std::string& urdf_path, const std::string& link,
+                                                            const std::string& root = {});
 
 const char* toString(ShapeType t);
 

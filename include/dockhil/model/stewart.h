@@ -37,13 +37,14 @@ struct LegGeometry {
 /// What loadStewartUrdf accepts: on the two links of a leg's prismatic joint (its parent, the
 /// housing, and its child, the rod) cylinders on the leg's axis, which is the prismatic joint's
 /// `<axis>` through the universal joint's centre whatever the links' frames (their largest radius
-/// is the capsule's); together they must span the leg between its joint centres, the capsule the
-/// check takes: no cylinder beyond the universal joint's centre or the spherical joint's at any
-/// point of the stroke, and at home (mid-stroke) none of the leg uncovered, each within
-/// kLegSpanToleranceM; on the top and base links one cylinder each, its axis z, its origin
+/// is the capsule's R), inside the capsule between its joint centres that the check takes: a
+/// cylinder of radius r past the universal joint's centre or the spherical joint's by e at some
+/// point of the stroke must have its rim inside the capsule's end, hypot(e, r) <= R +
+/// kLegSpanToleranceM (a leg partly without cylinders is taken: the capsule covers it whole);
+/// on the top and base links one cylinder each, its axis z, its origin
 /// (0, 0, −length/2): a plate of that radius and thickness under the frame's origin. Anything
-/// else on those links (a mesh, a box, an offset cylinder, cylinders longer or shorter than the
-/// leg, a collision on the other leg links, legs with and without) is noted in *_error.
+/// else on those links (a mesh, a box, an offset cylinder, a cylinder out of the capsule, a
+/// collision on the other leg links, legs with and without) is noted in *_error.
 struct PlatformCollision {
   double leg_radius_m = 0.0;  ///< 0: the URDF's legs have no <collision> (or legs_error)
   double top_plate_radius_m = 0.0, top_plate_thickness_m = 0.0;    ///< 0: top link without (or top_plate_error)
@@ -60,8 +61,8 @@ struct PlatformCollision {
   std::string urdf_path;      ///< the file, for the messages
 };
 
-/// How far (m) a leg's cylinders may reach beyond a joint centre, or leave the leg uncovered at
-/// home, before the URDF's leg geometry is refused for the capsule between the joint centres.
+/// How far (m) a leg cylinder's rim may lie outside the capsule between the joint centres (past
+/// its hemispherical end) before the URDF's leg geometry is refused for that capsule.
 inline constexpr double kLegSpanToleranceM = 1e-3;
 
 /// "FILE: link 'bracket' has <collision> that the interference check does not take (it takes
