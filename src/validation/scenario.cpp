@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "dockhil/core/docking_model.h"
 #include "dockhil/config/contact_config.h"
 #include "dockhil/contact/geometric_contact.h"
 #include "dockhil/exec/executive.h"
@@ -294,6 +295,16 @@ class ScenarioSink final : public exec::TelemetrySink {
     }
     before_seen_ = true;
     before_saturated_ = before_saturated_ || s.wrench.saturated;
+    if (!in_tare) {
+      // After the tare the executive's own tared reading (bias removed): a load there is seen
+      // by the executive itself, on any backend, with or without plant truth.
+      const double ft = Vec3(s.wrench.force_N[0], s.wrench.force_N[1], s.wrench.force_N[2]).norm();
+      if (!arming_seen_ || ft > arming_force_) {
+        arming_force_ = ft;
+        arming_force_t_ = t;
+      }
+      arming_seen_ = true;
+    }
     if (truth_ == nullptr) return;
     const double ft = truth_->trueWrenchOnActive().force_N.norm();
     if (ft > 0.0 && !before_contact_) {
@@ -356,7 +367,7 @@ class ScenarioSink final : public exec::TelemetrySink {
   // allocates): where a fault before the run came, what the sensor read (untared) and the
   // plant's true contact force there. Empty when there is nothing to say.
   [[nodiscard]] std::string beforeRunText() const {
-    if (fault_before_run_ == TickKind::kOther && !before_contact_ && !before_saturated_) return {};
+    if (fault_before_run_ == TickKind::kOther && !loadedBeforeRun()) return {};
     char b[512];
     std::string out;
     if (fault_before_run_ != TickKind::kOther) {
@@ -367,6 +378,16 @@ class ScenarioSink final : public exec::TelemetrySink {
     std::snprintf(b, sizeof b, "; before the run the F/T sensor read up to %.1f N (untared, in S, its bias included)%s %.3f s into the tare",
                   before_force_, before_saturated_ ? ", saturated," : "", before_force_t_);
     out += b;
+    if (ex_ != nullptr && ex_->summary().tare_samples > 0) {
+      std::snprintf(b, sizeof b, "; the executive's tare: its bias %.1f N off the sensor's recorded bias (plant.sensor.bias; limit %.2f N)%s",
+                    bias_change_N_, bias_limit_N_, measured_in_tare_ ? ", a load during the tare" : "");
+      out += b;
+    }
+    if (arming_seen_) {
+      std::snprintf(b, sizeof b, "; after the tare the executive's tared reading rose to %.1f N %.3f s into the tare (limit %.2f N)%s",
+                    arming_force_, arming_force_t_, arming_limit_N_, measured_after_tare_ ? ", a load after the tare" : "");
+      out += b;
+    }
     if (truth_ != nullptr) {
       if (before_contact_) {
         std::snprintf(b, sizeof b, "; plant truth: the mechanisms were in contact from %.3f s into the tare (%s), peak %.1f N %.3f s into it",
@@ -379,7 +400,17 @@ class ScenarioSink final : public exec::TelemetrySink {
     }
     return out;
   }
-  [[nodiscard]] bool loadedBeforeRun() const { return before_contact_ || before_saturated_; }
+  /// A load before the run: plant truth (in process), the sensor's saturation, or the
+  /// executive's own measurement (finish(): the tared bias, the tared reading after the tare).
+  [[nodiscard]] bool loadedBeforeRun() const {
+    return before_contact_ || before_saturated_ || measured_in_tare_ || measured_after_tare_;
+  }
+  /// The load was on the sensor during the tare (so its bias includes it): plant truth's first
+  /// contact came on a tare tick, or the tared bias is off the sensor's recorded bias. false: the
+  /// load came only after the tare, in the arming, and the bias is clean.
+  [[nodiscard]] bool taredUnderLoad() const {
+    return (before_contact_ && before_contact_in_tare_) || measured_in_tare_;
+  }
   void onEvent(const telemetry::TelemetryEvent& /*e*/) noexcept override {}
   void attach(exec::Executive* ex) { ex_ = ex; }
 
@@ -393,6 +424,29 @@ class ScenarioSink final : public exec::TelemetrySink {
       q["peak_force_before_run_N"] = before_force_;
       q["peak_force_before_run_time_s"] = before_force_t_;
       if (before_saturated_) q["sensor_saturated_before_run"] = 1.0;
+    }
+    // The executive's own measurement, the same on every backend (no plant truth needed): the
+    // bias the tare took against the sensor's recorded bias (plant.sensor.bias: a load in the
+    // tare is in the bias), and the tared reading after the tare (a load that came after it).
+    // The limits: the contact threshold (validation.contact_threshold_N) above what the sensor's
+    // rated noise (sensor.noise_force_N, per axis) and its quantum give on the 3 axes, for the
+    // tare's mean of n samples and for one tared sample.
+    if (ex_ != nullptr && ex_->summary().tare_samples > 0) {
+      const model::FtSensorParams& sp = spec_.cfg.plant.sensor;
+      const double thr = spec_.cfg.validation.contact_threshold_N;
+      const double n = static_cast<double>(ex_->summary().tare_samples);
+      const double root3 = std::sqrt(3.0);
+      bias_change_N_ = (ex_->summary().bias_in_S.force_N - sp.bias.force_N).norm();
+      bias_limit_N_ = thr + root3 * (5.0 * sp.noise_force_N / std::sqrt(n) + sp.quantum_force_N);
+      measured_in_tare_ = bias_change_N_ > bias_limit_N_;
+      q["tare_bias_change_N"] = bias_change_N_;
+    }
+    if (arming_seen_) {
+      const model::FtSensorParams& sp = spec_.cfg.plant.sensor;
+      arming_limit_N_ = spec_.cfg.validation.contact_threshold_N + std::sqrt(3.0) * (6.0 * sp.noise_force_N + sp.quantum_force_N);
+      measured_after_tare_ = arming_force_ > arming_limit_N_;
+      q["peak_force_after_tare_before_run_N"] = arming_force_;
+      q["peak_force_after_tare_before_run_time_s"] = arming_force_t_;
     }
     if (before_seen_ && truth_ != nullptr) {
       q["peak_true_force_before_run_N"] = before_true_force_;
@@ -411,7 +465,7 @@ class ScenarioSink final : public exec::TelemetrySink {
       }
     }
     r_.run_started = t0_ >= 0.0;
-    r_.loaded_before_run = before_contact_ || before_saturated_;
+    r_.loaded_before_run = loadedBeforeRun();
     if (!r_.run_started) {
       // No running tick came (a fault before the run, in the tare or the arming): no run
       // quantity exists. None is reported (a peak of 0 N or a final state at the origin would
@@ -489,6 +543,12 @@ class ScenarioSink final : public exec::TelemetrySink {
   bool before_saturated_ = false;                      ///< the sensor flagged saturation
   bool before_contact_ = false;                        ///< plant truth: a contact force before the run
   bool before_contact_in_tare_ = false;                ///< ... first seen on a tare tick
+  bool arming_seen_ = false;
+  double arming_force_ = 0.0, arming_force_t_ = 0.0;   ///< tared |F| after the tare, its largest and when
+  // The executive's own measurement of a load before the run (finish()): the tared bias off the
+  // sensor's recorded bias, the tared reading in the arming above the contact threshold.
+  bool measured_in_tare_ = false, measured_after_tare_ = false;
+  double bias_change_N_ = 0.0, bias_limit_N_ = 0.0, arming_limit_N_ = 0.0;
   double before_contact_t_ = 0.0;
   double before_true_force_ = 0.0, before_true_force_t_ = 0.0;
   double gap_at_home_ = 0.0;
@@ -707,11 +767,25 @@ void refuseStartInContactOnTheRig(const ScenarioSpec& spec, const model::Stewart
   char b[256];
   std::snprintf(b, sizeof b, "%.3g mm and %.3f deg from initial.P_in_A", 1e3 * ahead_m, turned_deg);
   const std::string at = spec.initial_at.empty() ? spec.file + ": initial.P_in_A" : spec.initial_at;
+  // What puts the first command where it is, from the compensation's mode and predictor order.
+  std::string why;
+  const core::DockingModel dm(config::dockingModelParams(cfg), kinematics);
+  const double horizon_s = dm.compensator().predictionHorizon();
+  const model::CompensationMode mode = cfg.compensation.mode;
+  if ((mode == model::CompensationMode::kPredict || mode == model::CompensationMode::kLeadPredict) && horizon_s > 0.0) {
+    char h[200];
+    std::snprintf(h, sizeof h, "the initial state predicted over the %.3g ms horizon: its twist and acceleration (predictor_order %d%s)",
+                  1e3 * horizon_s, cfg.compensation.predictor_order,
+                  cfg.compensation.predictor_order == 3 ? ", whose jerk term starts at 0" : "");
+    why = h;
+  } else {
+    why = "no prediction: the initial pose itself through the mountings";
+  }
   throw config::ConfigError(
       at + ": the platform's start pose puts the mechanisms in contact: " + c +
       ". The rig starts the top at the compensator's first command for the initial state (compensation.mode " +
-      model::toString(cfg.compensation.mode) + ": P " + b +
-      ", the initial twist predicted over its horizon) and holds it there through the tare (validation.tare_s " + fmt(cfg.validation.tare_s) +
+      model::toString(cfg.compensation.mode) + ": P " + b + ", " + why +
+      ") and holds it there through the tare (validation.tare_s " + fmt(cfg.validation.tare_s) +
       " s), so the sensor would be tared under that load (or saturate before the run); start the mechanisms further apart "
       "(by more than the penetration) or closing more slowly");
 }
@@ -768,11 +842,17 @@ ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinemat
     if (end == exec::RunEnd::kClockLost && ex.fault().text[0] == '\0') r.failure = rig.why();
     r.failure += sink.beforeRunText();
   } else if (sink.loadedBeforeRun()) {
-    // No fault, but the tare was taken under load: every measured figure is offset by it.
+    // No fault, but a load before the run: in the tare, it is in the bias and offsets every
+    // measured figure; after it (the arming), the bias is clean but the run began loaded, not
+    // from the scenario's initial state.
     r.rig_fault = true;
-    r.failure = "the tare was taken under load: the mechanisms were in contact before the run, so the sensor's bias includes "
-                "that load and every measured figure of the run is offset by it" +
-                sink.beforeRunText();
+    r.failure = sink.taredUnderLoad()
+                    ? "the tare was taken under load: the mechanisms were in contact before the run, so the sensor's bias "
+                      "includes that load and every measured figure of the run is offset by it" +
+                          sink.beforeRunText()
+                    : "the mechanisms came into contact after the tare, in the arming before the run: the sensor's bias is "
+                      "clean, but the run began under that load, not from the scenario's initial state" +
+                          sink.beforeRunText();
   }
   for (const Figure& f : spec.figures) {
     FigureOutcome o;
@@ -789,8 +869,8 @@ namespace {
 std::string missingReason(const ScenarioResult& r, const std::string& quantity) {
   const bool after_capture = quantity == "capture_time_s" || quantity == "peak_force_after_capture_N" ||
                              quantity == "peak_torque_after_capture_Nm";
-  if (after_capture && !r.captured) return "not captured";
   if (!r.run_started) return "the run never started (a fault before it)";
+  if (after_capture && !r.captured) return "not captured";
   if (quantity.rfind("peak_true_", 0) == 0) return "no plant truth on the " + r.backend + " backend";
   if (r.rig_fault) return "the run ended on a fault before producing it";
   return "the run did not produce it";

@@ -1083,6 +1083,36 @@ TEST(Scenario, AStartPoseTheCompensatorPutsInContactIsRefusedBeforeTheRun) {
   std::snprintf(ahead, sizeof ahead, "P %.3g mm and 0.000 deg from initial.P_in_A", 1e3 * kV * kHorizon);
   EXPECT_NE(msg.find(ahead), std::string::npos) << msg;
   EXPECT_NE(msg.find("compensation.mode predict"), std::string::npos) << msg;
+  // What moved the first command, from the mode and the order: predict, order 2, its horizon.
+  char why[160];
+  std::snprintf(why, sizeof why, "the initial state predicted over the %.3g ms horizon: its twist and acceleration (predictor_order 2)",
+                1e3 * kHorizon);
+  EXPECT_NE(msg.find(why), std::string::npos) << msg;
+  const auto refusal = [&kin](const ScenarioSpec& s) {
+    try {
+      refuseStartInContactOnTheRig(s, kin);
+    } catch (const config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // Order 3: the same pose (the jerk term starts at 0), said so.
+  ScenarioSpec order3 = spec;
+  order3.cfg.compensation.predictor_order = 3;
+  const std::string msg3 = refusal(order3);
+  EXPECT_NE(msg3.find(ahead), std::string::npos) << msg3;
+  EXPECT_NE(msg3.find("its twist and acceleration (predictor_order 3, whose jerk term starts at 0)"), std::string::npos) << msg3;
+  // Mode none: no prediction, the first command is initial.P_in_A itself (put 0.5 mm into the
+  // face here, past loadScenario's own check): P 0 mm from it, no horizon named.
+  ScenarioSpec none = spec;
+  none.cfg.compensation.mode = model::CompensationMode::kNone;
+  none.cfg.scenario.initial_P_in_A.position_m.z() = -0.5e-3;
+  const std::string msg0 = refusal(none);
+  EXPECT_NE(msg0.find("penetration 0.5 mm"), std::string::npos) << msg0;
+  EXPECT_NE(msg0.find("compensation.mode none: P "), std::string::npos) << msg0;
+  EXPECT_NE(msg0.find(", no prediction: the initial pose itself through the mountings)"), std::string::npos) << msg0;
+  EXPECT_EQ(msg0.find("predicted"), std::string::npos) << msg0;
+  EXPECT_EQ(msg0.find("twist"), std::string::npos) << msg0;
   // The in-process run refuses it the same way, before any tick.
   EXPECT_THROW((void)runScenario(spec, kin, false), config::ConfigError);
   // 1 mm off instead: the command is 0.057 mm clear; it runs, with no load before the run.
@@ -1139,6 +1169,19 @@ TEST(Scenario, AContactDuringTheTareIsReportedNotHidden) {
   ASSERT_EQ(a.figures.size(), 1u);
   EXPECT_FALSE(a.figures[0].passed);
   EXPECT_EQ(a.figures[0].reason, "the run never started (a fault before it)") << a.figures[0].text;
+  // A capture figure on it too (the same result, judged again): the run never started, not "not
+  // captured" (no capture was tried).
+  {
+    std::vector<ScenarioResult> again{a};
+    FigureOutcome capture;
+    capture.figure.quantity = "capture_time_s";
+    capture.figure.value = 10.0;
+    again[0].figures.push_back(capture);
+    judgeFigures(again);
+    ASSERT_EQ(again[0].figures.size(), 2u);
+    EXPECT_FALSE(again[0].figures[1].passed);
+    EXPECT_EQ(again[0].figures[1].reason, "the run never started (a fault before it)") << again[0].figures[1].text;
+  }
 
   const ScenarioResult b = run("tareload2.yaml", 1e5);
   EXPECT_TRUE(b.run_started);
@@ -1154,6 +1197,114 @@ TEST(Scenario, AContactDuringTheTareIsReportedNotHidden) {
   EXPECT_NEAR(qb.at("peak_force_before_run_N"), preload, 5.0);
   // The run's measured peak lacks the tared preload: true minus measured is about that load.
   EXPECT_NEAR(qb.at("peak_true_contact_force_N") - qb.at("peak_contact_force_N"), preload, 0.1 * preload);
+}
+
+// A rig that adds a load on the F/T sensor's reading (in S) from t_on_s until t_off_s: a contact
+// the plant does not model (a real rig's, or one that begins after the tare), seen only by the
+// sensor.
+class LoadedSensorRig final : public rig::RigInterface {
+ public:
+  LoadedSensorRig(rig::RigInterface& inner, const Vec3& load_in_S_N, double t_on_s, double t_off_s)
+      : inner_(inner), load_(load_in_S_N), t_on_(t_on_s), t_off_(t_off_s) {}
+  void configure() override { inner_.configure(); }
+  void activate(double t_s) override { inner_.activate(t_s); }
+  void startSensor(double t_s) override { inner_.startSensor(t_s); }
+  void quickStop() override { inner_.quickStop(); }
+  void reset(double t_s) override { inner_.reset(t_s); }
+  void shutdown() override { inner_.shutdown(); }
+  const rig::RigInput& read(double t_s) override {
+    in_ = inner_.read(t_s);
+    if (t_s >= t_on_ && t_s < t_off_) in_.sensor.wrench_in_S.force_N += load_;
+    return in_;
+  }
+  void write(double t_s, const model::LegVector* targets_m) override { inner_.write(t_s, targets_m); }
+  [[nodiscard]] bool pacesLoop() const override { return inner_.pacesLoop(); }
+  bool endCycle() override { return inner_.endCycle(); }
+  [[nodiscard]] const char* why() const override { return inner_.why(); }
+
+ private:
+  rig::RigInterface& inner_;
+  rig::RigInput in_;
+  Vec3 load_;
+  double t_on_, t_off_;
+};
+
+// Over CAN there is no plant truth: the executive's own measurement must see a load before the
+// run. The CAN backend's path (runScenario on a rig, no truth) on the in-process rig: (1) the
+// 84.3 N start of AContactDuringTheTareIsReportedNotHidden (contact from the tare's first tick):
+// the tared bias is off the sensor's recorded bias by that load, the run fails as the
+// in-process run does, with the same figure; (2) a load the plant does not have, put on the
+// sensor's reading after the tare (in the arming): the bias is clean, the tared reading after the
+// tare shows it, the text says the contact came after the tare; (3) the same load from the
+// start: the tare took it, the text says so.
+TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
+  using namespace startload;
+  ScenarioSpec spec = loadScenario(write("tareload3.yaml", scenario(1e5, kZ0)));
+  const model::StewartGeometry g = resolveScenario(spec);
+  const model::StewartKinematics kin(g);
+  const auto onRig = [&](const ScenarioSpec& sp, bool truth) {
+    sim::PlantRig rig(plantRigParams(sp.cfg), kin, config::scenarioStartPose(sp.cfg, kin));
+    rig.configure();
+    return runScenario(sp, kin, rig, false, truth ? &rig.plant() : nullptr);
+  };
+  const ScenarioResult in_process = onRig(spec, true);
+  const ScenarioResult can = onRig(spec, false);
+  const double preload = 1e5 * kDepth;  // 84.27 N
+  for (const ScenarioResult* r : {&in_process, &can}) {
+    EXPECT_TRUE(r->run_started);
+    EXPECT_TRUE(r->loaded_before_run) << r->failure;
+    EXPECT_TRUE(r->rig_fault);
+    EXPECT_NE(r->failure.find("the tare was taken under load"), std::string::npos) << r->failure;
+    EXPECT_NE(r->failure.find(", a load during the tare"), std::string::npos) << r->failure;
+    // The tared bias minus the recorded one: the preload (the tare's mean; noise 0.02 N / sqrt n).
+    EXPECT_NEAR(r->quantities.at("tare_bias_change_N"), preload, 0.01 * preload);
+  }
+  EXPECT_EQ(can.quantities.at("tare_bias_change_N"), in_process.quantities.at("tare_bias_change_N"));
+  EXPECT_EQ(can.quantities.count("peak_true_force_before_run_N"), 0u);
+
+  // A start well clear (1 mm off, 0.057 mm clear at the first command) and a 30 N load on the
+  // sensor alone.
+  ScenarioSpec clear = loadScenario(write("tareload4.yaml", scenario(1e5, 1e-3)));
+  const model::StewartGeometry g2 = resolveScenario(clear);
+  const model::StewartKinematics kin2(g2);
+  const Vec3 load(0.0, 0.0, 30.0);
+  const auto loaded = [&](double t_on_s, double t_off_s) {
+    sim::PlantRig plant_rig(plantRigParams(clear.cfg), kin2, config::scenarioStartPose(clear.cfg, kin2));
+    plant_rig.configure();
+    LoadedSensorRig rig(plant_rig, load, t_on_s, t_off_s);
+    ScenarioResult r = runScenario(clear, kin2, rig, false, nullptr);
+    return r;
+  };
+  // Without the load: nothing before the run (the bias within 0.1 N of the recorded one).
+  const ScenarioResult none = loaded(1e9, 1e9);
+  EXPECT_FALSE(none.loaded_before_run) << none.failure;
+  EXPECT_FALSE(none.rig_fault) << none.failure;
+  EXPECT_LT(none.quantities.at("tare_bias_change_N"), 0.1);
+  EXPECT_LT(none.quantities.at("peak_force_after_tare_before_run_N"), 0.5);
+  // On the tick at t = 0.103 s alone (the loop's ticks at whole ms; the tare's first at 0.002 s,
+  // its last 0.100 s later): after the tare's last sample, before the run's first tick (the load
+  // gone before the run, which goes on unloaded).
+  const ScenarioResult after = loaded(0.1025, 0.1035);
+  EXPECT_TRUE(after.run_started);
+  EXPECT_TRUE(after.loaded_before_run) << after.failure;
+  EXPECT_TRUE(after.rig_fault);
+  EXPECT_LT(after.quantities.at("tare_bias_change_N"), 0.1);
+  EXPECT_NEAR(after.quantities.at("peak_force_after_tare_before_run_N"), load.norm(), 0.5);
+  EXPECT_EQ(after.failure.find("the tare was taken under load"), std::string::npos) << after.failure;
+  EXPECT_NE(after.failure.find("the mechanisms came into contact after the tare, in the arming before the run: the sensor's bias is clean"),
+            std::string::npos) << after.failure;
+  EXPECT_NE(after.failure.find(", a load after the tare"), std::string::npos) << after.failure;
+  // In the tare alone (from the start to its middle): the tare takes half of it (the bias 15 N
+  // off), the reading after it is the other half's absence (15 N).
+  const ScenarioResult from_start = loaded(0.0, 0.052);
+  EXPECT_TRUE(from_start.loaded_before_run) << from_start.failure;
+  EXPECT_TRUE(from_start.rig_fault);
+  // 50 of the tare's 100 samples carry it: 15 N in the bias (one sample more or less: 0.3 N), and
+  // the tared reading after it -15 N.
+  EXPECT_NEAR(from_start.quantities.at("tare_bias_change_N"), 0.5 * load.norm(), 0.7);
+  EXPECT_NEAR(from_start.quantities.at("peak_force_after_tare_before_run_N"), 0.5 * load.norm(), 0.7);
+  EXPECT_NE(from_start.failure.find("the tare was taken under load"), std::string::npos) << from_start.failure;
+  EXPECT_EQ(from_start.failure.find("after the tare, in the arming"), std::string::npos) << from_start.failure;
 }
 
 }  // namespace

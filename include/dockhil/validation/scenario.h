@@ -197,11 +197,15 @@ struct ScenarioResult {
   /// The executive's run began (a running tick came). false: the session faulted before it (in
   /// the tare or the arming): no run quantity is reported (none was measured), only captured 0.
   bool run_started = true;
-  /// A load before the run: the plant's true contact force was non-zero, or the sensor
-  /// saturated, during the tare or the arming. The tare takes such a load for the sensor's bias
-  /// (every measured figure is then offset by it): the run fails (rig_fault, failure says so).
-  /// The quantities peak_force_before_run_N (the untared |F| in S, the sensor's bias included)
-  /// and peak_true_force_before_run_N (in process) with their times say how much and when.
+  /// A load before the run, during the tare or the arming: the plant's true contact force was
+  /// non-zero (in process), the sensor saturated, or the executive's own measurement shows it (on
+  /// every backend, CAN included): the tared bias is more than the contact threshold (plus the
+  /// sensor's rated noise and quantum) off the sensor's recorded bias (plant.sensor.bias;
+  /// quantity tare_bias_change_N), or the tared reading after the tare exceeds that threshold
+  /// (peak_force_after_tare_before_run_N). A load in the tare is in the bias (every measured
+  /// figure is offset by it); one after it starts the run loaded: the run fails (rig_fault,
+  /// failure says which). peak_force_before_run_N (the untared |F| in S, the sensor's bias
+  /// included) and peak_true_force_before_run_N (in process) with their times say how much and when.
   bool loaded_before_run = false;
   std::string final_state;
   /// With an interference check: its two parts at the smallest clearance of the session (the
