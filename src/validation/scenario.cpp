@@ -850,7 +850,7 @@ ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinemat
                     ? "the tare was taken under load: the mechanisms were in contact before the run, so the sensor's bias "
                       "includes that load and every measured figure of the run is offset by it" +
                           sink.beforeRunText()
-                    : "the mechanisms came into contact after the tare, in the arming before the run: the sensor's bias is "
+                    : "the sensor was loaded after the tare, in the arming before the run (a contact there): its bias is "
                       "clean, but the run began under that load, not from the scenario's initial state" +
                           sink.beforeRunText();
   }

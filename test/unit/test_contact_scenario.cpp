@@ -1250,12 +1250,13 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   const ScenarioResult in_process = onRig(spec, true);
   const ScenarioResult can = onRig(spec, false);
   const double preload = 1e5 * kDepth;  // 84.27 N
-  for (const ScenarioResult* r : {&in_process, &can}) {
+  for (const ScenarioResult* r : {&can, &in_process}) {
     EXPECT_TRUE(r->run_started);
     EXPECT_TRUE(r->loaded_before_run) << r->failure;
     EXPECT_TRUE(r->rig_fault);
     EXPECT_NE(r->failure.find("the tare was taken under load"), std::string::npos) << r->failure;
     EXPECT_NE(r->failure.find(", a load during the tare"), std::string::npos) << r->failure;
+    ASSERT_EQ(r->quantities.count("tare_bias_change_N"), 1u);
     // The tared bias minus the recorded one: the preload (the tare's mean; noise 0.02 N / sqrt n).
     EXPECT_NEAR(r->quantities.at("tare_bias_change_N"), preload, 0.01 * preload);
   }
@@ -1291,7 +1292,7 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   EXPECT_LT(after.quantities.at("tare_bias_change_N"), 0.1);
   EXPECT_NEAR(after.quantities.at("peak_force_after_tare_before_run_N"), load.norm(), 0.5);
   EXPECT_EQ(after.failure.find("the tare was taken under load"), std::string::npos) << after.failure;
-  EXPECT_NE(after.failure.find("the mechanisms came into contact after the tare, in the arming before the run: the sensor's bias is clean"),
+  EXPECT_NE(after.failure.find("the sensor was loaded after the tare, in the arming before the run (a contact there): its bias is clean"),
             std::string::npos) << after.failure;
   EXPECT_NE(after.failure.find(", a load after the tare"), std::string::npos) << after.failure;
   // In the tare alone (from the start to its middle): the tare takes half of it (the bias 15 N
