@@ -295,7 +295,19 @@ class ScenarioSink final : public exec::TelemetrySink {
     }
     before_seen_ = true;
     before_saturated_ = before_saturated_ || s.wrench.saturated;
-    if (!in_tare) {
+    if (in_tare) {
+      // The tare's untared readings, in its two halves (by time): a load that comes or goes
+      // during the tare moves one half's mean from the other's far beyond their own scatter.
+      TareHalf& h = t < 0.5 * spec_.cfg.validation.tare_s ? tare_first_ : tare_second_;
+      const Vec3 raw(s.wrench.raw_force_N[0], s.wrench.raw_force_N[1], s.wrench.raw_force_N[2]);
+      h.n += 1.0;
+      h.sum += raw;
+      if (tare_first_.n + tare_second_.n > 1.0) {
+        tare_diff_sq_ += (raw - tare_prev_).cwiseProduct(raw - tare_prev_);
+        tare_diffs_ += 1.0;
+      }
+      tare_prev_ = raw;
+    } else {
       // After the tare the executive's own tared reading (bias removed): a load there is seen
       // by the executive itself, on any backend, with or without plant truth.
       const double ft = Vec3(s.wrench.force_N[0], s.wrench.force_N[1], s.wrench.force_N[2]).norm();
@@ -378,9 +390,9 @@ class ScenarioSink final : public exec::TelemetrySink {
     std::snprintf(b, sizeof b, "; before the run the F/T sensor read up to %.1f N (untared, in S, its bias included)%s %.3f s into the tare",
                   before_force_, before_saturated_ ? ", saturated," : "", before_force_t_);
     out += b;
-    if (ex_ != nullptr && ex_->summary().tare_samples > 0) {
-      std::snprintf(b, sizeof b, "; the executive's tare: its bias %.1f N off the sensor's recorded bias (plant.sensor.bias; limit %.2f N)%s",
-                    bias_change_N_, bias_limit_N_, measured_in_tare_ ? ", a load during the tare" : "");
+    if (tare_first_.n >= 2.0 && tare_second_.n >= 2.0) {
+      std::snprintf(b, sizeof b, "; the tare's readings drifted %.1f N between its halves (limit %.2f N)%s", tare_drift_N_,
+                    tare_drift_limit_N_, measured_in_tare_ ? ", a load during the tare" : "");
       out += b;
     }
     if (arming_seen_) {
@@ -406,7 +418,7 @@ class ScenarioSink final : public exec::TelemetrySink {
     return before_contact_ || before_saturated_ || measured_in_tare_ || measured_after_tare_;
   }
   /// The load was on the sensor during the tare (so its bias includes it): plant truth's first
-  /// contact came on a tare tick, or the tared bias is off the sensor's recorded bias. false: the
+  /// contact came on a tare tick, or the tare's readings drifted between its halves. false: the
   /// load came only after the tare, in the arming, and the bias is clean.
   [[nodiscard]] bool taredUnderLoad() const {
     return (before_contact_ && before_contact_in_tare_) || measured_in_tare_;
@@ -425,25 +437,26 @@ class ScenarioSink final : public exec::TelemetrySink {
       q["peak_force_before_run_time_s"] = before_force_t_;
       if (before_saturated_) q["sensor_saturated_before_run"] = 1.0;
     }
-    // The executive's own measurement, the same on every backend (no plant truth needed): the
-    // bias the tare took against the sensor's recorded bias (plant.sensor.bias: a load in the
-    // tare is in the bias), and the tared reading after the tare (a load that came after it).
-    // The limits: the contact threshold (validation.contact_threshold_N) above what the sensor's
-    // rated noise (sensor.noise_force_N, per axis) and its quantum give on the 3 axes, for the
-    // tare's mean of n samples and for one tared sample.
-    if (ex_ != nullptr && ex_->summary().tare_samples > 0) {
-      const model::FtSensorParams& sp = spec_.cfg.plant.sensor;
-      const double thr = spec_.cfg.validation.contact_threshold_N;
-      const double n = static_cast<double>(ex_->summary().tare_samples);
-      const double root3 = std::sqrt(3.0);
-      bias_change_N_ = (ex_->summary().bias_in_S.force_N - sp.bias.force_N).norm();
-      bias_limit_N_ = thr + root3 * (5.0 * sp.noise_force_N / std::sqrt(n) + sp.quantum_force_N);
-      measured_in_tare_ = bias_change_N_ > bias_limit_N_;
-      q["tare_bias_change_N"] = bias_change_N_;
+    // The executive's own measurement, the same on every backend (no plant truth, no plant
+    // parameter): the drift of the tare's readings between its two halves (a load that came or
+    // went during the tare is in the bias), and the tared reading after the tare (a load that
+    // came after it). The limits: the contact threshold (validation.contact_threshold_N) above 6
+    // standard errors on the 3 axes, the sensor's noise taken from the tare's own successive
+    // differences (sigma^2 = mean of the squared differences / 2, per axis, the largest axis's: a
+    // load's step is one difference among the tare's, where it would inflate the spread about a
+    // mean). A load there through the whole tare is the bias to any measurement: the start pose's
+    // refusal at load (refuseStartInContactOnTheRig) decides that case.
+    const double thr = spec_.cfg.validation.contact_threshold_N;
+    const double sigma = tare_diffs_ > 0.0 ? std::sqrt(tare_diff_sq_.maxCoeff() / (2.0 * tare_diffs_)) : 0.0;
+    if (tare_first_.n >= 1.0 && tare_second_.n >= 1.0) {
+      tare_drift_N_ = (tare_second_.sum / tare_second_.n - tare_first_.sum / tare_first_.n).norm();
+      tare_drift_limit_N_ = thr + std::sqrt(3.0) * 6.0 * sigma * std::sqrt(1.0 / tare_first_.n + 1.0 / tare_second_.n);
+      measured_in_tare_ = tare_drift_N_ > tare_drift_limit_N_;
+      q["tare_drift_N"] = tare_drift_N_;
+      q["tare_drift_limit_N"] = tare_drift_limit_N_;
     }
     if (arming_seen_) {
-      const model::FtSensorParams& sp = spec_.cfg.plant.sensor;
-      arming_limit_N_ = spec_.cfg.validation.contact_threshold_N + std::sqrt(3.0) * (6.0 * sp.noise_force_N + sp.quantum_force_N);
+      arming_limit_N_ = thr + std::sqrt(3.0) * 6.0 * sigma;
       measured_after_tare_ = arming_force_ > arming_limit_N_;
       q["peak_force_after_tare_before_run_N"] = arming_force_;
       q["peak_force_after_tare_before_run_time_s"] = arming_force_t_;
@@ -546,9 +559,16 @@ class ScenarioSink final : public exec::TelemetrySink {
   bool arming_seen_ = false;
   double arming_force_ = 0.0, arming_force_t_ = 0.0;   ///< tared |F| after the tare, its largest and when
   // The executive's own measurement of a load before the run (finish()): the tared bias off the
-  // sensor's recorded bias, the tared reading in the arming above the contact threshold.
+  // tare's drift between its halves, the tared reading in the arming, each above its limit.
   bool measured_in_tare_ = false, measured_after_tare_ = false;
-  double bias_change_N_ = 0.0, bias_limit_N_ = 0.0, arming_limit_N_ = 0.0;
+  double tare_drift_N_ = 0.0, tare_drift_limit_N_ = 0.0, arming_limit_N_ = 0.0;
+  struct TareHalf {
+    double n = 0.0;
+    Vec3 sum = Vec3::Zero();  ///< of the untared readings, per axis (N)
+  };
+  TareHalf tare_first_, tare_second_;  ///< the tare's two halves by time
+  Vec3 tare_prev_ = Vec3::Zero(), tare_diff_sq_ = Vec3::Zero();  ///< successive differences' squares (N^2)
+  double tare_diffs_ = 0.0;
   double before_contact_t_ = 0.0;
   double before_true_force_ = 0.0, before_true_force_t_ = 0.0;
   double gap_at_home_ = 0.0;

@@ -1250,17 +1250,25 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   const ScenarioResult in_process = onRig(spec, true);
   const ScenarioResult can = onRig(spec, false);
   const double preload = 1e5 * kDepth;  // 84.27 N
+  // A load through the whole tare (the held start pose in contact) is the bias to any
+  // measurement but its drift: here the contact settles by 1.8 N of its 84 N between the tare's
+  // halves, within the limit the tare's own scatter sets (13.3 N: the settling's sample-to-sample
+  // motion, several N), so without plant truth nothing flags it: the refusal at load decides this case
+  // (Scenario.AStartPoseTheCompensatorPutsInContactIsRefusedBeforeTheRun), and the untared
+  // reading in the report shows it. In process the plant's truth flags it.
+  EXPECT_TRUE(in_process.loaded_before_run) << in_process.failure;
+  EXPECT_TRUE(in_process.rig_fault);
+  EXPECT_NE(in_process.failure.find("the tare was taken under load"), std::string::npos) << in_process.failure;
+  EXPECT_FALSE(can.loaded_before_run) << can.failure;
+  EXPECT_LE(can.quantities.at("tare_drift_N"), can.quantities.at("tare_drift_limit_N"));
   for (const ScenarioResult* r : {&can, &in_process}) {
     EXPECT_TRUE(r->run_started);
-    EXPECT_TRUE(r->loaded_before_run) << r->failure;
-    EXPECT_TRUE(r->rig_fault);
-    EXPECT_NE(r->failure.find("the tare was taken under load"), std::string::npos) << r->failure;
-    EXPECT_NE(r->failure.find(", a load during the tare"), std::string::npos) << r->failure;
-    ASSERT_EQ(r->quantities.count("tare_bias_change_N"), 1u);
-    // The tared bias minus the recorded one: the preload (the tare's mean; noise 0.02 N / sqrt n).
-    EXPECT_NEAR(r->quantities.at("tare_bias_change_N"), preload, 0.01 * preload);
+    ASSERT_EQ(r->quantities.count("tare_drift_N"), 1u);
+    EXPECT_LT(r->quantities.at("tare_drift_N"), 0.05 * preload);
+    // The untared reading: the preload on top of the sensor's bias (a few N).
+    EXPECT_NEAR(r->quantities.at("peak_force_before_run_N"), preload, 10.0);
   }
-  EXPECT_EQ(can.quantities.at("tare_bias_change_N"), in_process.quantities.at("tare_bias_change_N"));
+  EXPECT_EQ(can.quantities.at("tare_drift_N"), in_process.quantities.at("tare_drift_N"));
   EXPECT_EQ(can.quantities.count("peak_true_force_before_run_N"), 0u);
 
   // A start well clear (1 mm off, 0.057 mm clear at the first command) and a 30 N load on the
@@ -1276,11 +1284,11 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
     ScenarioResult r = runScenario(clear, kin2, rig, false, nullptr);
     return r;
   };
-  // Without the load: nothing before the run (the bias within 0.1 N of the recorded one).
+  // Without the load: nothing before the run (the tare's halves within 0.1 N of each other).
   const ScenarioResult none = loaded(1e9, 1e9);
   EXPECT_FALSE(none.loaded_before_run) << none.failure;
   EXPECT_FALSE(none.rig_fault) << none.failure;
-  EXPECT_LT(none.quantities.at("tare_bias_change_N"), 0.1);
+  EXPECT_LT(none.quantities.at("tare_drift_N"), 0.1);
   EXPECT_LT(none.quantities.at("peak_force_after_tare_before_run_N"), 0.5);
   // On the tick at t = 0.103 s alone (the loop's ticks at whole ms; the tare's first at 0.002 s,
   // its last 0.100 s later): after the tare's last sample, before the run's first tick (the load
@@ -1289,21 +1297,24 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   EXPECT_TRUE(after.run_started);
   EXPECT_TRUE(after.loaded_before_run) << after.failure;
   EXPECT_TRUE(after.rig_fault);
-  EXPECT_LT(after.quantities.at("tare_bias_change_N"), 0.1);
+  EXPECT_LT(after.quantities.at("tare_drift_N"), 0.1);
   EXPECT_NEAR(after.quantities.at("peak_force_after_tare_before_run_N"), load.norm(), 0.5);
   EXPECT_EQ(after.failure.find("the tare was taken under load"), std::string::npos) << after.failure;
   EXPECT_NE(after.failure.find("the sensor was loaded after the tare, in the arming before the run (a contact there): its bias is clean"),
             std::string::npos) << after.failure;
   EXPECT_NE(after.failure.find(", a load after the tare"), std::string::npos) << after.failure;
-  // In the tare alone (from the start to its middle): the tare takes half of it (the bias 15 N
-  // off), the reading after it is the other half's absence (15 N).
-  const ScenarioResult from_start = loaded(0.0, 0.052);
+  // In the tare alone, its first quarter (the tare's ticks at 0.002 .. 0.101 s, its halves split
+  // at 0.050 s into it): 25 of its 100 samples carry the load, all in the first half, so the
+  // halves' means differ by half the load (15 N; a sample more or less: 0.6 N), the bias takes a
+  // quarter of it and the tared reading after the tare is minus that quarter (7.5 N). The noise
+  // the limits use comes from the tare's successive differences, where the load's step is one of
+  // 99 (the spread about a half's mean would hold the step itself, 15 N, and pass it).
+  const ScenarioResult from_start = loaded(0.0, 0.027);
   EXPECT_TRUE(from_start.loaded_before_run) << from_start.failure;
   EXPECT_TRUE(from_start.rig_fault);
-  // 50 of the tare's 100 samples carry it: 15 N in the bias (one sample more or less: 0.3 N), and
-  // the tared reading after it -15 N.
-  EXPECT_NEAR(from_start.quantities.at("tare_bias_change_N"), 0.5 * load.norm(), 0.7);
-  EXPECT_NEAR(from_start.quantities.at("peak_force_after_tare_before_run_N"), 0.5 * load.norm(), 0.7);
+  EXPECT_NEAR(from_start.quantities.at("tare_drift_N"), 0.5 * load.norm(), 0.7);
+  EXPECT_NEAR(from_start.quantities.at("peak_force_after_tare_before_run_N"), 0.25 * load.norm(), 0.35);
+  EXPECT_NE(from_start.failure.find(", a load during the tare"), std::string::npos) << from_start.failure;
   EXPECT_NE(from_start.failure.find("the tare was taken under load"), std::string::npos) << from_start.failure;
   EXPECT_EQ(from_start.failure.find("after the tare, in the arming"), std::string::npos) << from_start.failure;
 }
