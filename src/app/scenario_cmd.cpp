@@ -128,9 +128,9 @@ void print(const validation::ScenarioResult& r) {
     else if (r.quantities.count("peak_true_force_before_run_N") != 0)
       std::printf("                       plant truth: no contact before the run\n");
     // The executive's own measurement (every backend; over CAN the only one besides saturation).
-    if (r.quantities.count("tare_bias_change_N") != 0)
-      std::printf("                       the tare's bias: %.1f N off the sensor's recorded bias (plant.sensor.bias)\n",
-                  q("tare_bias_change_N"));
+    if (r.quantities.count("tare_drift_N") != 0)
+      std::printf("                       the tare's readings: %.1f N of drift between its halves (limit %.2f N)\n",
+                  q("tare_drift_N"), q("tare_drift_limit_N"));
     if (r.quantities.count("peak_force_after_tare_before_run_N") != 0)
       std::printf("                       after the tare: tared reading up to %.1f N %.3f s into the tare\n",
                   q("peak_force_after_tare_before_run_N"), q("peak_force_after_tare_before_run_time_s"));

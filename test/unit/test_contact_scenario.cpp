@@ -1232,11 +1232,11 @@ class LoadedSensorRig final : public rig::RigInterface {
 // Over CAN there is no plant truth: the executive's own measurement must see a load before the
 // run. The CAN backend's path (runScenario on a rig, no truth) on the in-process rig: (1) the
 // 84.3 N start of AContactDuringTheTareIsReportedNotHidden (contact from the tare's first tick):
-// the tared bias is off the sensor's recorded bias by that load, the run fails as the
-// in-process run does, with the same figure; (2) a load the plant does not have, put on the
-// sensor's reading after the tare (in the arming): the bias is clean, the tared reading after the
-// tare shows it, the text says the contact came after the tare; (3) the same load from the
-// start: the tare took it, the text says so.
+// steady through the tare, it is the bias to the measurement alone (flagged in process by the
+// truth; on every backend the refusal at load decides it); (2) a load the plant does not have,
+// put on the sensor's reading after the tare (in the arming): the tare does not drift, the tared
+// reading after the tare shows it, the text says the load came after the tare; (3) the same load
+// on the tare's first quarter: the tare's halves drift by half of it, the text says so.
 TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   using namespace startload;
   ScenarioSpec spec = loadScenario(write("tareload3.yaml", scenario(1e5, kZ0)));

@@ -199,10 +199,12 @@ struct ScenarioResult {
   bool run_started = true;
   /// A load before the run, during the tare or the arming: the plant's true contact force was
   /// non-zero (in process), the sensor saturated, or the executive's own measurement shows it (on
-  /// every backend, CAN included): the tared bias is more than the contact threshold (plus the
-  /// sensor's rated noise and quantum) off the sensor's recorded bias (plant.sensor.bias;
-  /// quantity tare_bias_change_N), or the tared reading after the tare exceeds that threshold
-  /// (peak_force_after_tare_before_run_N). A load in the tare is in the bias (every measured
+  /// every backend, CAN included, from the readings alone): the tare's untared readings drift
+  /// between its two halves by more than the contact threshold plus 6 standard errors of the
+  /// noise the tare's own successive differences show (quantities tare_drift_N,
+  /// tare_drift_limit_N), or the tared reading after the tare exceeds the threshold plus 6 of that
+  /// noise (peak_force_after_tare_before_run_N). A load steady through the whole tare is the bias
+  /// to any measurement: the start pose's refusal at load decides that case. A load in the tare is in the bias (every measured
   /// figure is offset by it); one after it starts the run loaded: the run fails (rig_fault,
   /// failure says which). peak_force_before_run_N (the untared |F| in S, the sensor's bias
   /// included) and peak_true_force_before_run_N (in process) with their times say how much and when.
