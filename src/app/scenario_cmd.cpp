@@ -129,11 +129,12 @@ void print(const validation::ScenarioResult& r) {
       std::printf("                       plant truth: no contact before the run\n");
     // The executive's own measurement (every backend; over CAN the only one besides saturation).
     if (r.quantities.count("tare_drift_N") != 0)
-      std::printf("                       the tare's readings: %.1f N of drift between its halves (limit %.2f N)\n",
+      std::printf("                       the tare's readings: %.2f N of drift between its halves (limit %.2f N)\n",
                   q("tare_drift_N"), q("tare_drift_limit_N"));
     if (r.quantities.count("peak_force_after_tare_before_run_N") != 0)
-      std::printf("                       after the tare: tared reading up to %.1f N %.3f s into the tare\n",
-                  q("peak_force_after_tare_before_run_N"), q("peak_force_after_tare_before_run_time_s"));
+      std::printf("                       after the tare: tared reading up to %.2f N %.3f s into the tare (limit %.2f N)\n",
+                  q("peak_force_after_tare_before_run_N"), q("peak_force_after_tare_before_run_time_s"),
+                  q("peak_force_after_tare_limit_N"));
   }
   if (!r.run_started) {
     // No running tick: no peak, no final state (none was measured; 0 would be invented).

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 
@@ -131,6 +132,8 @@ class ScenarioSink final : public exec::TelemetrySink {
     // From B1 to A, in A: the port's position in the body, rotated into A.
     const Pose& port = spec.cfg.active.port_in_body;
     com_to_port_in_A_ = port.orientation.conjugate() * port.position_m;
+    // The tare's successive differences, one per sample (reserved here: the tick never allocates).
+    tare_diffs_abs_.reserve(static_cast<std::size_t>(std::ceil(spec.cfg.validation.tare_s / spec.cfg.period_s)) + 16);
     if (series_) {
       const auto n = static_cast<std::size_t>(std::ceil(runningTime(spec) / spec.cfg.period_s)) + 16;
       auto& ser = r_.series;
@@ -296,17 +299,23 @@ class ScenarioSink final : public exec::TelemetrySink {
     before_seen_ = true;
     before_saturated_ = before_saturated_ || s.wrench.saturated;
     if (in_tare) {
-      // The tare's untared readings, in its two halves (by time): a load that comes or goes
-      // during the tare moves one half's mean from the other's far beyond their own scatter.
-      TareHalf& h = t < 0.5 * spec_.cfg.validation.tare_s ? tare_first_ : tare_second_;
-      const Vec3 raw(s.wrench.raw_force_N[0], s.wrench.raw_force_N[1], s.wrench.raw_force_N[2]);
-      h.n += 1.0;
-      h.sum += raw;
-      if (tare_first_.n + tare_second_.n > 1.0) {
-        tare_diff_sq_ += (raw - tare_prev_).cwiseProduct(raw - tare_prev_);
-        tare_diffs_ += 1.0;
+      const bool fresh = !s.wrench.stale && (!tare_counter_seen_ || s.wrench.sensor_counter != tare_counter_);
+      if (fresh) {
+        // The tare's untared readings, in its two halves (by time): a load that comes or goes
+        // during the tare moves one half's mean from the other's far beyond their own scatter.
+        // Each of the sensor's samples once, as the tare takes them: not a stale or invalid
+        // reading (the zeros before the first sample would put the whole bias into a difference),
+        // not a held one (a repeat's difference of 0 would shrink the noise).
+        tare_counter_seen_ = true;
+        tare_counter_ = s.wrench.sensor_counter;
+        TareHalf& h = t < 0.5 * spec_.cfg.validation.tare_s ? tare_first_ : tare_second_;
+        const Vec3 raw(s.wrench.raw_force_N[0], s.wrench.raw_force_N[1], s.wrench.raw_force_N[2]);
+        h.n += 1.0;
+        h.sum += raw;
+        if (tare_first_.n + tare_second_.n > 1.0 && tare_diffs_abs_.size() < tare_diffs_abs_.capacity())
+          tare_diffs_abs_.push_back((raw - tare_prev_).cwiseAbs());
+        tare_prev_ = raw;
       }
-      tare_prev_ = raw;
     } else {
       // After the tare the executive's own tared reading (bias removed): a load there is seen
       // by the executive itself, on any backend, with or without plant truth.
@@ -390,14 +399,17 @@ class ScenarioSink final : public exec::TelemetrySink {
     std::snprintf(b, sizeof b, "; before the run the F/T sensor read up to %.1f N (untared, in S, its bias included)%s %.3f s into the tare",
                   before_force_, before_saturated_ ? ", saturated," : "", before_force_t_);
     out += b;
-    if (tare_first_.n >= 2.0 && tare_second_.n >= 2.0) {
-      std::snprintf(b, sizeof b, "; the tare's readings drifted %.1f N between its halves (limit %.2f N)%s", tare_drift_N_,
+    if (tare_drift_known_) {
+      std::snprintf(b, sizeof b, "; the tare's readings drifted %.2f N between its halves (limit %.2f N)%s", tare_drift_N_,
                     tare_drift_limit_N_, measured_in_tare_ ? ", a load during the tare" : "");
       out += b;
     }
     if (arming_seen_) {
       std::snprintf(b, sizeof b, "; after the tare the executive's tared reading rose to %.1f N %.3f s into the tare (limit %.2f N)%s",
-                    arming_force_, arming_force_t_, arming_limit_N_, measured_after_tare_ ? ", a load after the tare" : "");
+                    arming_force_, arming_force_t_, arming_limit_N_,
+                    !measured_after_tare_ ? ""
+                    : measured_in_tare_ ? ", the tare's bias holding a load that had gone (or one that came after it)"
+                                        : ", a load that came after the tare, or one steady through the tare that went (its bias holds it)");
       out += b;
     }
     if (truth_ != nullptr) {
@@ -442,13 +454,23 @@ class ScenarioSink final : public exec::TelemetrySink {
     // went during the tare is in the bias), and the tared reading after the tare (a load that
     // came after it). The limits: the contact threshold (validation.contact_threshold_N) above 6
     // standard errors on the 3 axes, the sensor's noise taken from the tare's own successive
-    // differences (sigma^2 = mean of the squared differences / 2, per axis, the largest axis's: a
-    // load's step is one difference among the tare's, where it would inflate the spread about a
-    // mean). A load there through the whole tare is the bias to any measurement: the start pose's
-    // refusal at load (refuseStartInContactOnTheRig) decides that case.
+    // differences, robustly: sigma = 1.4826 median|d| / sqrt 2 per axis (a Gaussian noise's
+    // difference has sd sigma sqrt 2, and 1.4826 median|x| is a Gaussian's sd), the largest
+    // axis's. A load's step is one difference among the tare's and moves the median by at most
+    // one rank. A load there through the whole tare is the bias to any measurement: the start
+    // pose's refusal at load (refuseStartInContactOnTheRig) decides that case.
     const double thr = spec_.cfg.validation.contact_threshold_N;
-    const double sigma = tare_diffs_ > 0.0 ? std::sqrt(tare_diff_sq_.maxCoeff() / (2.0 * tare_diffs_)) : 0.0;
+    double sigma = 0.0;
+    if (!tare_diffs_abs_.empty()) {
+      const std::size_t mid = tare_diffs_abs_.size() / 2;
+      for (int axis = 0; axis < 3; ++axis) {
+        std::nth_element(tare_diffs_abs_.begin(), tare_diffs_abs_.begin() + static_cast<std::ptrdiff_t>(mid), tare_diffs_abs_.end(),
+                         [axis](const Vec3& a, const Vec3& b) { return a[axis] < b[axis]; });
+        sigma = std::max(sigma, 1.4826 * tare_diffs_abs_[mid][axis] / std::sqrt(2.0));
+      }
+    }
     if (tare_first_.n >= 1.0 && tare_second_.n >= 1.0) {
+      tare_drift_known_ = true;
       tare_drift_N_ = (tare_second_.sum / tare_second_.n - tare_first_.sum / tare_first_.n).norm();
       tare_drift_limit_N_ = thr + std::sqrt(3.0) * 6.0 * sigma * std::sqrt(1.0 / tare_first_.n + 1.0 / tare_second_.n);
       measured_in_tare_ = tare_drift_N_ > tare_drift_limit_N_;
@@ -458,6 +480,7 @@ class ScenarioSink final : public exec::TelemetrySink {
     if (arming_seen_) {
       arming_limit_N_ = thr + std::sqrt(3.0) * 6.0 * sigma;
       measured_after_tare_ = arming_force_ > arming_limit_N_;
+      q["peak_force_after_tare_limit_N"] = arming_limit_N_;
       q["peak_force_after_tare_before_run_N"] = arming_force_;
       q["peak_force_after_tare_before_run_time_s"] = arming_force_t_;
     }
@@ -567,8 +590,10 @@ class ScenarioSink final : public exec::TelemetrySink {
     Vec3 sum = Vec3::Zero();  ///< of the untared readings, per axis (N)
   };
   TareHalf tare_first_, tare_second_;  ///< the tare's two halves by time
-  Vec3 tare_prev_ = Vec3::Zero(), tare_diff_sq_ = Vec3::Zero();  ///< successive differences' squares (N^2)
-  double tare_diffs_ = 0.0;
+  Vec3 tare_prev_ = Vec3::Zero();
+  std::vector<Vec3> tare_diffs_abs_;  ///< |successive differences| of the tare's samples, per axis (N)
+  bool tare_counter_seen_ = false, tare_drift_known_ = false;
+  std::int64_t tare_counter_ = 0;  ///< the last tare sample's sensor_counter
   double before_contact_t_ = 0.0;
   double before_true_force_ = 0.0, before_true_force_t_ = 0.0;
   double gap_at_home_ = 0.0;
@@ -867,11 +892,12 @@ ScenarioResult runScenario(const ScenarioSpec& spec, const model::StewartKinemat
     // from the scenario's initial state.
     r.rig_fault = true;
     r.failure = sink.taredUnderLoad()
-                    ? "the tare was taken under load: the mechanisms were in contact before the run, so the sensor's bias "
-                      "includes that load and every measured figure of the run is offset by it" +
+                    ? "the tare was taken under load: the sensor was loaded before the run (a contact, or whatever loads it), "
+                      "so its bias includes that load and every measured figure of the run is offset by it" +
                           sink.beforeRunText()
-                    : "the sensor was loaded after the tare, in the arming before the run (a contact there): its bias is "
-                      "clean, but the run began under that load, not from the scenario's initial state" +
+                    : "the sensor's tared reading moved after the tare, in the arming before the run: a load came after the "
+                      "tare (its bias clean, the run begun under that load, not from the scenario's initial state), or one "
+                      "steady through the tare went (its bias holds it)" +
                           sink.beforeRunText();
   }
   for (const Figure& f : spec.figures) {

@@ -1252,7 +1252,7 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   const double preload = 1e5 * kDepth;  // 84.27 N
   // A load through the whole tare (the held start pose in contact) is the bias to any
   // measurement but its drift: here the contact settles by 1.8 N of its 84 N between the tare's
-  // halves, within the limit the tare's own scatter sets (13.3 N: the settling's sample-to-sample
+  // halves, within the limit the tare's own scatter sets (the settling's sample-to-sample
   // motion, several N), so without plant truth nothing flags it: the refusal at load decides this case
   // (Scenario.AStartPoseTheCompensatorPutsInContactIsRefusedBeforeTheRun), and the untared
   // reading in the report shows it. In process the plant's truth flags it.
@@ -1300,9 +1300,11 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   EXPECT_LT(after.quantities.at("tare_drift_N"), 0.1);
   EXPECT_NEAR(after.quantities.at("peak_force_after_tare_before_run_N"), load.norm(), 0.5);
   EXPECT_EQ(after.failure.find("the tare was taken under load"), std::string::npos) << after.failure;
-  EXPECT_NE(after.failure.find("the sensor was loaded after the tare, in the arming before the run (a contact there): its bias is clean"),
+  EXPECT_NE(after.failure.find("the sensor's tared reading moved after the tare, in the arming before the run: a load came after the tare"),
             std::string::npos) << after.failure;
-  EXPECT_NE(after.failure.find(", a load after the tare"), std::string::npos) << after.failure;
+  EXPECT_NE(after.failure.find(", a load that came after the tare, or one steady through the tare that went"), std::string::npos)
+      << after.failure;
+  EXPECT_NEAR(after.quantities.at("peak_force_after_tare_limit_N"), after.quantities.at("tare_drift_limit_N"), 1.0);
   // In the tare alone, its first quarter (the tare's ticks at 0.002 .. 0.101 s, its halves split
   // at 0.050 s into it): 25 of its 100 samples carry the load, all in the first half, so the
   // halves' means differ by half the load (15 N; a sample more or less: 0.6 N), the bias takes a
@@ -1317,6 +1319,12 @@ TEST(Scenario, ALoadBeforeTheRunIsFlaggedWithoutPlantTruth) {
   EXPECT_NE(from_start.failure.find(", a load during the tare"), std::string::npos) << from_start.failure;
   EXPECT_NE(from_start.failure.find("the tare was taken under load"), std::string::npos) << from_start.failure;
   EXPECT_EQ(from_start.failure.find("after the tare, in the arming"), std::string::npos) << from_start.failure;
+  // The reading after the tare is the bias's share of a load already gone (7.5 N), above the
+  // after-tare limit (the noise from the median of the tare's successive differences, which the
+  // load's one step does not move): said to be the bias's, not "a load that came after the tare".
+  EXPECT_GT(from_start.quantities.at("peak_force_after_tare_before_run_N"), from_start.quantities.at("peak_force_after_tare_limit_N"));
+  EXPECT_NE(from_start.failure.find(", the tare's bias holding a load that had gone"), std::string::npos) << from_start.failure;
+  EXPECT_EQ(from_start.failure.find(", a load that came after the tare"), std::string::npos) << from_start.failure;
 }
 
 }  // namespace

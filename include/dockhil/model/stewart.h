@@ -36,8 +36,8 @@ struct LegGeometry {
 /// plates discs below their frames' z = 0 planes). A part without `<collision>` gives 0 there.
 /// What loadStewartUrdf accepts: on the two links of a leg's prismatic joint (its parent, the
 /// housing, and its child, the rod) cylinders on the leg's axis, which is the prismatic joint's
-/// `<axis>` through the universal joint's centre whatever the links' frames (their largest radius
-/// is the capsule's R), inside the capsule between its joint centres that the check takes: a
+/// `<axis>` through the universal joint's centre whatever the links' frames (the largest radius of
+/// the six legs' cylinders is the capsules' R), inside the capsule between its joint centres that the check takes: a
 /// cylinder of radius r past the universal joint's centre or the spherical joint's by e at some
 /// point of the stroke must have its rim inside the capsule's end, hypot(e, r) <= R +
 /// kLegSpanToleranceM (a leg partly without cylinders is taken: the capsule covers it whole);

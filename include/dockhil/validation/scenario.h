@@ -120,7 +120,8 @@ struct ScenarioSpec {
 /// Refuses (ConfigError at initial.P_in_A, file:line:col) a scenario whose platform start pose
 /// puts the mechanisms in contact. The rig does not start at initial.P_in_A but at the
 /// compensator's first command for the initial relative state (config::scenarioStartPose; with
-/// prediction, ahead of it by the initial twist over the horizon), and holds the top there
+/// prediction, ahead of it by the initial twist and acceleration over the horizon, the jerk term
+/// 0 at reset; without, compensation mode none or lead, the initial pose itself), and holds the top there
 /// through the tare: a contact there loads the sensor while it is tared (the tare takes the load
 /// for its bias, or the sensor saturates before the run). Decided before any run, for the rig
 /// backends (in process and CAN; the rig-less reference starts at initial.P_in_A itself, which
