@@ -325,18 +325,23 @@ TEST(Calibrate, RepeatsRunOnConsecutiveSeedsAndReportTheMeanAndItsStandardError)
 // The stopping rules' prescribed runs: R cycles through four values whose mean is 1.002 (0.2 %
 // off, twice the 0.1 % target), wide (standard error of a 4-run mean by hand sqrt(68e-6 / 12))
 // or narrow (sqrt(1e-6 / 12)); wnc = wn; `k` counts the runs made.
-std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> prescribedRebounds(bool wide,
-                                                                                                        std::size_t& k) {
-  const std::vector<double> rs = wide ? std::vector<double>{0.999, 1.005, 0.997, 1.007}
-                                      : std::vector<double>{1.0015, 1.0025, 1.0015, 1.0025};
-  return [rs, &k](const config::RigConfig&, const model::StewartKinematics&) {
+/// Runs whose R cycles through `rs` (wnc = wn); `k` counts the runs made.
+std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> cycledRebounds(std::vector<double> rs,
+                                                                                                    std::size_t& k) {
+  return [rs = std::move(rs), &k](const config::RigConfig&, const model::StewartKinematics&) {
     RunResult r;
     r.metrics.ok = true;
-    r.metrics.rebound = rs[k++ % 4];
+    r.metrics.rebound = rs[k++ % rs.size()];
     r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
     r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
     return r;
   };
+}
+
+std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> prescribedRebounds(bool wide,
+                                                                                                        std::size_t& k) {
+  return cycledRebounds(wide ? std::vector<double>{0.999, 1.005, 0.997, 1.007} : std::vector<double>{1.0015, 1.0025, 1.0015, 1.0025},
+                        k);
 }
 
 // The stopping rule on runs whose R the test prescribes (o.run returns them; wnc = wn): a mean
@@ -1052,16 +1057,8 @@ namespace {
 /// wnc = wn. `k` counts the runs made.
 std::function<RunResult(const config::RigConfig&, const model::StewartKinematics&)> heldRebounds(bool doubled,
                                                                                                   std::size_t& k) {
-  const std::vector<double> rs =
-      doubled ? std::vector<double>{0.996, 1.008, 0.992, 1.012} : std::vector<double>{0.999, 1.005, 0.997, 1.007};
-  return [rs, &k](const config::RigConfig&, const model::StewartKinematics&) {
-    RunResult r;
-    r.metrics.ok = true;
-    r.metrics.rebound = rs[k++ % 4];
-    r.metrics.rebound_error = std::abs(r.metrics.rebound - 1.0);
-    r.metrics.wn_radps = r.metrics.wnc_radps = 25.0;
-    return r;
-  };
+  return cycledRebounds(doubled ? std::vector<double>{0.996, 1.008, 0.992, 1.012} : std::vector<double>{0.999, 1.005, 0.997, 1.007},
+                        k);
 }
 
 // On prescribed runs (standard errors by hand): the 4-run mean 0.2 % off is within its standard
