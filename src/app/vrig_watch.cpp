@@ -83,10 +83,16 @@ bool DriveWatch::observe(bool quiet) {
       d.stop_length_m = drive.actualLength();
       d.last_hb_at_stop_s = spies_[static_cast<std::size_t>(d.bus)]->lastHeartbeatS();
       if (!quiet) {
+        // A following error's size and time beyond the window when it was raised, and the rig's
+        // longest step between two looks so far: a stalled rig process, not a stalled master.
+        char why[160] = "";
+        if (d.stop_error == io::kEmcyFollowingError)
+          std::snprintf(why, sizeof why, "; |demand - leg| %.3f mm for %.1f ms", 1e3 * drive.followingErrorAtFault(),
+                        1e3 * drive.followingErrorDurationAtFault());
         std::printf("dockhil-vrig: drive %d (node %u) stopped at rig time %.4f s: %s, error 0x%04X, %.1f ms after "
-                    "the master's last heartbeat\n",
+                    "the master's last heartbeat%s; the rig's longest step %.1f ms\n",
                     i + 1, static_cast<unsigned>(drive.nodeId()), t, io::toString(st), d.stop_error,
-                    d.last_hb_at_stop_s >= 0.0 ? 1e3 * (t - d.last_hb_at_stop_s) : -1.0);
+                    d.last_hb_at_stop_s >= 0.0 ? 1e3 * (t - d.last_hb_at_stop_s) : -1.0, why, 1e3 * max_step_s_);
         std::fflush(stdout);
       }
     }

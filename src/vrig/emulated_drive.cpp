@@ -233,6 +233,8 @@ void EmulatedDrive::advance(double t_s) {
     fe_check_.setWindow(static_cast<double>(fe_window_counts_) / scaling_.counts_per_m);
     fe_check_.setTimeout(fe_timeout_ms_ * 1e-3);
     if (fe_check_.update(t_, demand_m_, encoder())) {
+      fe_at_fault_m_ = fe_check_.lastError();
+      fe_duration_at_fault_s_ = fe_check_.beyondFor(t_);
       following_error_ = true;
       raiseFault(kEmcyFollowingError);
     }

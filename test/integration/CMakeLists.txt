@@ -77,6 +77,13 @@ add_test(NAME log_check
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(log_check PROPERTIES LABELS "integration")
 
+# tools/plot_log.py on the same logs: counts, gaps and the four PNGs (test_plot_log.py).
+add_test(NAME plot_log
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_plot_log.py $<TARGET_FILE:write_telemetry_log>
+                 ${PROJECT_SOURCE_DIR}/tools/plot_log.py ${PROJECT_BINARY_DIR}/lcmtypes/python
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(plot_log PROPERTIES LABELS "integration")
+
 # The soak: an hour of simulated time against the in-memory virtual rig (DOCKHIL_SOAK_S to change
 # it): flat memory, no fault, no lost sample or message.
 dockhil_add_test(NAME test_soak SOURCES test_soak.cpp

@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
+#include <cmath>
 #include <cstdlib>
 #include <limits>
 #include <new>
+#include <random>
 #include <thread>
 
 #include <pthread.h>
@@ -418,6 +420,82 @@ TEST(ScopedAffinity, ThreadsStartedInsideInheritTheCpuAndTheMaskIsRestored) {
   EXPECT_NE(bad.problem().find("CPU " + std::to_string(CPU_SETSIZE - 1)), std::string::npos) << bad.problem();
   const cpu_set_t still = affinityOfThisThread();
   EXPECT_TRUE(CPU_EQUAL(&before, &still));
+}
+
+}  // namespace
+}  // namespace dockhil::exec
+
+namespace dockhil::exec {
+namespace {
+
+// The ceil(q n)-th smallest sample: the order statistic DurationHistogram::percentile bins.
+double orderStatistic(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const auto k = std::max<std::size_t>(static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))), 1);
+  return v[k - 1];
+}
+
+// Against the exact order statistic of the same samples, from 0.1 µs to 100 s (log-uniform):
+// never below it, never above the maximum, at most 1 µs above it below 2048 µs and 1/128 of it
+// above.
+TEST(DurationHistogram, PercentilesAreTheExactOrderStatisticWithinOneBinFromMicrosecondsToMinutes) {
+  std::mt19937_64 rng(20261217);
+  std::uniform_real_distribution<double> decades(-1.0, 8.0);
+  DurationHistogram h;
+  std::vector<double> samples;
+  for (int i = 0; i < 20000; ++i) {
+    const double us = std::pow(10.0, decades(rng));
+    samples.push_back(us);
+    h.record(us);
+  }
+  const double max = *std::max_element(samples.begin(), samples.end());
+  EXPECT_EQ(h.count(), samples.size());
+  EXPECT_DOUBLE_EQ(h.max(), max);
+  for (double q : {0.001, 0.01, 0.1, 0.25, 0.5, 0.75, 0.9, 0.99, 0.999, 1.0}) {
+    const double x = orderStatistic(samples, q);
+    const double p = h.percentile(q);
+    EXPECT_GE(p, x) << "q " << q;
+    EXPECT_LE(p, max) << "q " << q;
+    EXPECT_LE(p - x, x < DurationHistogram::kLinearUs ? 1.0 : x / DurationHistogram::kSubBins) << "q " << q << ", x " << x;
+  }
+}
+
+// What a stalled guest's 100 Hz run looked like: the median tick 5 ms late and one 70 ms stall.
+// The median is 5 ms (to 0.8 %), not the stall: the 2 ms linear range is not the range.
+TEST(DurationHistogram, ADurationBeyondTheLinearBinsIsReportedAsItselfNotAsTheMaximum) {
+  DurationHistogram h;
+  for (int i = 0; i < 99; ++i) h.record(5000.0 + i);
+  h.record(70000.0);
+  EXPECT_GE(h.percentile(0.5), 5049.0);
+  EXPECT_LE(h.percentile(0.5), 5049.0 * (1.0 + 1.0 / DurationHistogram::kSubBins));
+  EXPECT_GE(h.percentile(0.99), 5098.0);
+  EXPECT_LE(h.percentile(0.99), 5098.0 * (1.0 + 1.0 / DurationHistogram::kSubBins));
+  EXPECT_DOUBLE_EQ(h.percentile(1.0), 70000.0);
+  // Every bin's upper edge is above its lower one and continues the one before: no gap, no overlap.
+  for (int b = 1; b < DurationHistogram::kBins; ++b) {
+    ASSERT_GT(DurationHistogram::upperEdgeUs(b), DurationHistogram::upperEdgeUs(b - 1)) << "bin " << b;
+    const double below_edge = std::nextafter(DurationHistogram::upperEdgeUs(b - 1), 0.0);
+    ASSERT_EQ(DurationHistogram::binOf(below_edge), b - 1) << "bin " << b;
+    ASSERT_EQ(DurationHistogram::binOf(DurationHistogram::upperEdgeUs(b - 1)), b) << "bin " << b;
+  }
+}
+
+// Beyond 2^27 µs (134 s) the overflow bin: the percentile is the exact maximum. NaN and negative
+// durations count as 0 (a clock that stepped back is not a long tick).
+TEST(DurationHistogram, OverflowReadsTheMaximumAndNaNOrNegativeCountsAsZero) {
+  DurationHistogram h;
+  EXPECT_EQ(h.percentile(0.5), 0.0);
+  h.record(200e6);
+  h.record(300e6);
+  EXPECT_DOUBLE_EQ(h.percentile(0.5), 300e6);
+  DurationHistogram z;
+  z.record(std::numeric_limits<double>::quiet_NaN());
+  z.record(-5.0);
+  z.record(0.4);
+  EXPECT_EQ(z.count(), 3u);
+  EXPECT_EQ(z.bins()[0], 3u);
+  EXPECT_DOUBLE_EQ(z.percentile(1.0), 0.4);
+  EXPECT_DOUBLE_EQ(z.max(), 0.4);
 }
 
 }  // namespace

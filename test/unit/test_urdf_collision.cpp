@@ -443,6 +443,48 @@ TEST_F(UrdfCollision, AFramePartReadFromAUrdfIsPosedByItsFixedJointsAndALinkThat
   EXPECT_NEAR(d_other, d_placed, 1e-9);
 }
 
+// The pose of a frame part is base <- mount <- column <- collision origin, in that order, each
+// with its own rotation and an offset off every axis: composed here with Eigen from the URDF's
+// rpy (R = Rz(yaw) Ry(pitch) Rx(roll)), and any other order of the products (or a dropped rpy)
+// gives a pose at least a millimetre or a milliradian away.
+TEST_F(UrdfCollision, AFramePartsPoseIsTheProductOfItsJointsAndCollisionOriginInThatOrder) {
+  const auto rpy = [](double r, double p, double y) {
+    return Eigen::Matrix3d((Eigen::AngleAxisd(y, Vec3::UnitZ()) * Eigen::AngleAxisd(p, Vec3::UnitY()) *
+                            Eigen::AngleAxisd(r, Vec3::UnitX())).toRotationMatrix());
+  };
+  Eigen::Isometry3d mount = Eigen::Isometry3d::Identity(), joint = Eigen::Isometry3d::Identity(),
+                    origin = Eigen::Isometry3d::Identity();
+  mount.linear() = rpy(0.1, 0.0, kPi / 2.0);
+  mount.translation() = Vec3(0.82, -0.33, 0.0);
+  joint.linear() = rpy(0.0, 0.2, 0.3);
+  joint.translation() = Vec3(0.0, -0.08, 0.02);
+  origin.linear() = rpy(0.3, -0.1, 0.2);
+  origin.translation() = Vec3(0.01, 0.02, 0.5);
+  const Eigen::Isometry3d expected = mount * joint * origin;
+  // The test's power: the other orders are far from it.
+  for (const Eigen::Isometry3d& wrong : {Eigen::Isometry3d(mount * origin * joint), Eigen::Isometry3d(joint * mount * origin),
+                                         Eigen::Isometry3d(origin * joint * mount)}) {
+    ASSERT_GT((wrong.translation() - expected.translation()).norm() +
+                  Eigen::AngleAxisd(Eigen::Matrix3d(wrong.linear().transpose() * expected.linear())).angle(),
+              1e-3);
+  }
+  Variant v;
+  v.extra = "  <link name=\"mount\"/>\n"
+            "  <joint name=\"mount_fixed\" type=\"fixed\"><parent link=\"base_link\"/><child link=\"mount\"/>"
+            "<origin xyz=\"0.82 -0.33 0\" rpy=\"0.1 0 " + num(kPi / 2.0) + "\"/></joint>\n"
+            "  <link name=\"column\"><collision><origin xyz=\"0.01 0.02 0.5\" rpy=\"0.3 -0.1 0.2\"/>"
+            "<geometry><box size=\"0.02 0.06 0.3\"/></geometry></collision></link>\n"
+            "  <joint name=\"column_fixed\" type=\"fixed\"><parent link=\"mount\"/><child link=\"column\"/>"
+            "<origin xyz=\"0 -0.08 0.02\" rpy=\"0 0.2 0.3\"/></joint>\n";
+  const std::string urdf = (tmpDir() / "tilted.urdf").string();  // rig() writes it
+  const config::RigConfig cfg = config::loadRigConfig(
+      rig("tilted", platformUrdf(v), "    interference: {min_clearance_m: 0.0, frame: {urdf: " + urdf + ", link: column}}\n"));
+  ASSERT_EQ(cfg.executive.safety.frame_shapes.size(), 1u);
+  const model::Pose& pose = cfg.executive.safety.frame_shapes[0].pose;
+  EXPECT_LT((pose.position_m - expected.translation()).norm(), 1e-12) << pose.position_m.transpose();
+  EXPECT_LT((pose.orientation.toRotationMatrix() - expected.linear()).norm(), 1e-12);
+}
+
 TEST_F(UrdfCollision, GeometryOnAPartSizedByAKeyThatTheCheckDoesNotTakeIsNoted) {
   // A second <collision> on top_link (a 0.2 m box bracket): with the top plate from the URDF
   // refused; with top_plate given, the run is allowed and the note says the bracket is unchecked.

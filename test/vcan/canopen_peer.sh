@@ -6,7 +6,8 @@
 #   2. peer: a python-canopen LocalNode with a small CiA 402 responder (canopen_peer_drive.py) is
 #      leg 1 of a whole dockhild session in free clock, configured from its EDS
 #      (can.drives[0].eds), while dockhil-vrig --nodes 2-6 emulates the other five; the session
-#      must end in done (exit 0) with the peer enabled and moved by the master.
+#      (a free flight, no contact: see SETS) must end in done (exit 0) with the peer enabled and
+#      moved by the master, and no contact.
 # Usage: canopen_peer.sh DOCKHILD DOCKHIL_VRIG PYTHON
 # Exit 77 (skipped) when there is no vcan0 and we are not inside tools/with-vcan.sh.
 set -u
@@ -23,10 +24,13 @@ vcan_init canopen_peer
 # master's timeouts in seconds, slower heartbeats, a 100 Hz loop (the guest cannot hold 1 kHz in
 # free clock beside the virtual rig's 10 kHz plant; the compensator's target frequency below
 # 0.4 x Nyquist with it), overruns counted but not a fault, and no SCHED_FIFO: a loop that overruns all the
-# time would starve the Python drive and the virtual rig of the guest's CPU. An ideal drive at
-# 100 Hz is not the reference rig: the passivity observer's bound is relaxed (50 J floor: on a
-# loaded machine, 50 overruns in the run, the loop injected 1.04 J; the session's
-# purpose is interoperability, not the contact metrics).
+# time would starve the Python drive and the virtual rig of the guest's CPU.
+# No contact: the passive port starts 5 mm away and opening at 10 mm/s, so the session is a free
+# flight the master follows through every state with leg 1 moving (about 20 mm). The session's
+# purpose is interoperability; a contact closed by a loop the emulated guest stalls for tens of ms
+# at a time is unstable (here: 37 overruns, compute p99 78 ms, R 9.3, the drives' following
+# error), and the contact over CAN is checked in lockstep by daemon_e2e, vcan_executables and
+# vcan_scenarios.
 drives="[{node_id: 1, bus: leg1, eds: $EDS, screw_lead_m: 0.005, offset_m: 0.0, sign: 1}"
 for n in 2 3 4 5 6; do drives+=", {node_id: $n, bus: leg$n, counts_per_m: 1.0e7, offset_m: 0.0, sign: 1}"; done
 drives+="]"
@@ -35,7 +39,7 @@ SETS=(--set can.clock=free --set "can.drives=$drives"
       --set "can.heartbeat={drive_ms: 100, master_ms: 50, drive_consumer_ms: 3000, loss_factor: 30}"
       --set loop.rate_hz=100 --set compensation.target_frequency_hz=15 --set can.sensor.stale_after_periods=300
       --set executive.safety.overrun_fault_streak=100000 --set executive.realtime.priority=0
-      --set executive.safety.energy_growth_rel=10 --set executive.safety.energy_floor_J=50)
+      --set "scenario.initial_twist_in_A={linear_mps: [0.0, 0.0, 0.010], angular_radps: [0.0, 0.0, 0.0]}")
 
 # ---- 1. python-canopen as master against the emulated drive ------------------------------------
 "$VRIG" --config "$CFG" --clock free --idle-exit 120 >"$tmp/vrig1.out" 2>&1 &
@@ -99,6 +103,8 @@ def check(cond, what):
     fails += 0 if cond else 1
 check(rc == 0 and s["final_state"] == "done", f"session: exit {rc}, final state {s['final_state']}")
 check(s["states_visited"][-1] == "done" and "running" in s["states_visited"], f"session: states {s['states_visited']}")
+check(s["peak_force_norm_N"] < 2.0 and not s["contact"]["ok"],
+      f"session: a free flight, no contact (peak |F| {s['peak_force_norm_N']:.3f} N, contact metrics: {s['contact']['error']!r})")
 check(p["enabled"] and p["syncs"] > 100 and p["tpdos"] == p["syncs"], f"peer: enabled, {p['syncs']} SYNCs, {p['tpdos']} TPDOs")
 check(p["mode"] == 8 and p["interpolation"] == [1, -2] and p["heartbeat_ms"] == 100 and p["consumer"] == (127 << 16 | 3000),
       f"peer: configured by the master: mode {p['mode']}, 0x60C2 {p['interpolation']}, 0x1017 {p['heartbeat_ms']} ms, "

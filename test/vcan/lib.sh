@@ -30,8 +30,9 @@ vcan_init() {
   trap vcan_cleanup EXIT
 }
 
-ok()  { passed=$((passed + 1)); echo "PASS: $*"; }
-bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
+# Each verdict carries the script's elapsed seconds (bash's SECONDS): where a slow guest's time goes.
+ok()  { passed=$((passed + 1)); echo "PASS: $* [${SECONDS} s]"; }
+bad() { failed=$((failed + 1)); echo "FAIL: $* [${SECONDS} s]"; }
 
 vcan_cleanup() {
   local p

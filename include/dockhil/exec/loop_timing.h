@@ -1,6 +1,6 @@
 #pragma once
 /// @file loop_timing.h
-/// The loop's statistics: fixed-bin histograms of the per-tick wake-up latency (actual wake-up
+/// The loop's statistics: fixed-size histograms of the per-tick wake-up latency (actual wake-up
 /// minus deadline) and compute time with p50/p99/max, and the figures the loop runner reports
 /// (exec/loop_runner.h). Everything is preallocated; record() and percentile() are real-time
 /// safe.
@@ -10,18 +10,30 @@
 
 namespace dockhil::exec {
 
-/// Fixed-bin histogram of durations in µs: bins of 1 µs up to kBins µs, then one overflow bin;
-/// the maximum is kept exactly.
+/// Histogram of durations in µs, fixed size (no allocation): 1 µs bins below kLinearUs, then
+/// kSubBins bins an octave up to kTopUs (each under 1/kSubBins = 0.8 % of its value wide), then
+/// one overflow bin. A percentile is the upper edge of the bin that holds it, never above the
+/// exact maximum: within 1 µs below kLinearUs, within 0.8 % up to kTopUs (134 s), and the maximum
+/// itself beyond. A 100 Hz loop's 10 ms period, or a stalled guest's 70 ms tick, reads as what it
+/// was, not as the maximum of the run.
 class DurationHistogram {
  public:
-  static constexpr int kBins = 2000;
+  static constexpr int kLinearUs = 2048;   ///< 1 µs bins below this (2^11 µs)
+  static constexpr int kSubBins = 128;     ///< bins per octave above kLinearUs
+  static constexpr int kOctaves = 16;      ///< octaves 2^11 .. 2^27 µs
+  static constexpr double kTopUs = static_cast<double>(kLinearUs) * (1 << kOctaves);  ///< 2^27 µs, 134.2 s
+  static constexpr int kBins = kLinearUs + kOctaves * kSubBins;  ///< bins below kTopUs (overflow: one more)
   void record(double us);
   void reset();
-  /// Value (µs, bin upper edge) below which fraction q of the samples lie; 0 when empty.
+  /// Upper edge (µs) of the bin holding the ceil(q n)-th smallest sample, at most max(); 0 when
+  /// empty.
   [[nodiscard]] double percentile(double q) const;
   [[nodiscard]] double max() const { return max_us_; }
   [[nodiscard]] std::uint64_t count() const { return count_; }
   [[nodiscard]] const std::array<std::uint32_t, kBins + 1>& bins() const { return bins_; }
+  /// The bin a duration falls in, and a bin's upper edge (µs; +inf for the overflow bin).
+  [[nodiscard]] static int binOf(double us);
+  [[nodiscard]] static double upperEdgeUs(int bin);
 
  private:
   std::array<std::uint32_t, kBins + 1> bins_{};

@@ -39,6 +39,8 @@ class FollowingErrorCheck {
   [[nodiscard]] double window() const { return window_m_; }
   [[nodiscard]] double timeout() const { return timeout_s_; }
   [[nodiscard]] double lastError() const { return error_m_; }  ///< |demand − actual| of the last update
+  /// How long the error has been beyond the window at t_s (s); 0 when it is inside.
+  [[nodiscard]] double beyondFor(double t_s) const { return exceeded_ ? t_s - since_s_ : 0.0; }
 
  private:
   double window_m_ = kDefaultFollowingErrorWindow_m;

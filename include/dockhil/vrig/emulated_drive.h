@@ -143,6 +143,11 @@ class EmulatedDrive {
   [[nodiscard]] std::uint8_t interpolationPeriodValue() const { return interp_value_; }
   [[nodiscard]] std::int8_t interpolationPeriodIndex() const { return interp_index_; }
   [[nodiscard]] std::uint64_t syncsSeen() const { return syncs_seen_; }
+  /// The last following-error fault (EMCY 0x8611): |demand − leg| when it was raised (m) and how
+  /// long it had been beyond the window then (s, ≥ the time out; a stalled rig's step shows here
+  /// as a long time). 0 while none was raised.
+  [[nodiscard]] double followingErrorAtFault() const { return fe_at_fault_m_; }
+  [[nodiscard]] double followingErrorDurationAtFault() const { return fe_duration_at_fault_s_; }
 
  private:
   void send(const io::CanFrame& frame);
@@ -231,6 +236,7 @@ class EmulatedDrive {
   std::uint8_t error_register_ = 0;
   bool following_error_ = false;
   model::FollowingErrorCheck fe_check_;  ///< 0x6065/0x6066 supervision (shared with sim::PlantRig)
+  double fe_at_fault_m_ = 0.0, fe_duration_at_fault_s_ = 0.0;
   bool fault_reaction_pending_ = false;
 };
 
