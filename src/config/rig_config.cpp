@@ -475,6 +475,15 @@ std::string uncheckedCollisionNote(const RigConfig& cfg, const model::StewartGeo
   if (pc.top_plate_error.empty()) {
     smaller(s.top_plate_radius_m, pc.top_plate_radius_m, "the top plate's radius", "top_plate.radius_m");
     smaller(s.top_plate_thickness_m, pc.top_plate_thickness_m, "the top plate's thickness", "top_plate.thickness_m");
+    if (pc.top_plate_radius_m > 0.0 && s.top_plate_opening_radius_m > 0.0) {
+      // The annulus is less than the URDF's solid disc: what the opening cuts out is not checked.
+      std::ostringstream t;
+      t << pc.urdf_path << ": the interference check cuts a central opening of " << key
+        << "top_plate.opening_radius_m = " << s.top_plate_opening_radius_m
+        << " m into the top plate, which the URDF's <collision> (a solid cylinder of radius " << pc.top_plate_radius_m
+        << " m) does not have: the URDF's geometry inside the opening is not checked";
+      add(t.str());
+    }
   }
   if (pc.base_plate_error.empty()) {
     smaller(s.base_plate_radius_m, pc.base_plate_radius_m, "the base plate's radius", "base_plate.radius_m");

@@ -520,6 +520,13 @@ TEST_F(UrdfCollision, GeometryOnAPartSizedByAKeyThatTheCheckDoesNotTakeIsNoted) 
                      &note),
             "");
   EXPECT_EQ(note, "");
+  // An opening the check cuts into the URDF's solid top plate (seed 001's socket): noted, with
+  // the plate's radius from the URDF.
+  EXPECT_EQ(rigError(rig("opening", ref, "    interference: {min_clearance_m: 0.02, top_plate: {opening_radius_m: 0.06}}\n"), &note), "");
+  EXPECT_TRUE(has(note, "opening.urdf: the interference check cuts a central opening of "
+                        "executive.safety.interference.top_plate.opening_radius_m = 0.06 m into the top plate, which the URDF's "
+                        "<collision> (a solid cylinder of radius 0.65 m) does not have: the URDF's geometry inside the opening is "
+                        "not checked")) << note;
 }
 
 }  // namespace

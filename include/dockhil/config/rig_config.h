@@ -100,7 +100,8 @@ struct RigConfig {
 /// The start-up note on the platform URDF's `<collision>` that the interference check does not
 /// take (model::uncheckedCollision, less the links interference.frame reads from that URDF) and,
 /// with an interference check, on the parts it sizes by a key: their URDF <collision> it cannot
-/// take (PlatformCollision's *_error) or a key smaller than the URDF's size, said to be unchecked;
+/// take (PlatformCollision's *_error), a key smaller than the URDF's size or a top-plate opening
+/// the URDF's solid plate does not have, said to be unchecked;
 /// for the programs to print once; "" when there is none. (An interference check that takes a
 /// size from the URDF refuses such a URDF instead: readInterference.)
 [[nodiscard]] std::string uncheckedCollisionNote(const RigConfig& cfg, const model::StewartGeometry& geometry);
