@@ -12,6 +12,7 @@ SeedSequence([seed, i])); each campaign figure against the same run made directl
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -86,6 +87,7 @@ def ks(xs, cdf):
 class Expansion(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.mkdtemp(prefix="campaign-test-")
+        self.addCleanup(shutil.rmtree, self.tmp, ignore_errors=True)
 
     def test_grid_by_hand(self):
         c = campaign.load_campaign(write(self.tmp, """
@@ -181,6 +183,7 @@ class Expansion(unittest.TestCase):
 class BadInput(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.mkdtemp(prefix="campaign-test-")
+        self.addCleanup(shutil.rmtree, self.tmp, ignore_errors=True)
 
     def refused(self, text, *needles):
         path = write(self.tmp, text)
@@ -235,6 +238,7 @@ class BadInput(unittest.TestCase):
 class Runs(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.mkdtemp(prefix="campaign-test-")
+        self.addCleanup(shutil.rmtree, self.tmp, ignore_errors=True)
 
     def test_validate_grid_with_a_failed_run(self):
         # leg_accel 1 m/s^2: the run stops on the leg limit (a fault, dockhil exit 1 with a failure).
@@ -441,6 +445,7 @@ class Dask(unittest.TestCase):
     def test_local_and_dask_identical(self):
         from distributed import LocalCluster
         tmp = tempfile.mkdtemp(prefix="campaign-dask-")
+        self.addCleanup(shutil.rmtree, tmp, ignore_errors=True)
         path = write(tmp, """
             name: d
             command: validate

@@ -16,18 +16,15 @@
 #include "dockhil/validation/scenario.h"
 #include "dockhil/validation/scenario_multibody.h"
 #include "support/alloc_counter.h"
+#include "support/process_temp_dir.h"
 
 namespace dockhil::validation {
 namespace {
 
 const std::string kRig = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
 
-std::string dir(const std::string& sub = "") {
-  auto d = std::filesystem::temp_directory_path() / ("dockhil_test_dwell_" + std::to_string(::getpid()));
-  if (!sub.empty()) d /= sub;
-  std::filesystem::create_directories(d);
-  return d.string();
-}
+const testsupport::ProcessTempDir kTmp("dockhil_test_dwell_");
+std::string dir(const std::string& sub = "") { return kTmp.get(sub).string(); }
 std::string write(const std::string& name, const std::string& text, const std::string& sub = "") {
   const std::string p = dir(sub) + "/" + name;
   std::ofstream(p) << text;

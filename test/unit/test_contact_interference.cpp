@@ -18,6 +18,7 @@
 #include "dockhil/validation/scenario.h"
 #include "support/alloc_counter.h"
 #include "support/hand_platform.h"
+#include "support/process_temp_dir.h"
 
 namespace dockhil::exec {
 namespace {
@@ -728,8 +729,8 @@ void replaceAll(std::string& text, const std::string& from, const std::string& t
 // The reference rig (config/validation.yaml) on a copy of the URDF, with an interference block.
 UrdfVariant urdfVariant(const std::string& name, const std::string& urdf_text, const std::string& interference) {
   const std::string src = std::string(DOCKHIL_SOURCE_DIR) + "/config/";
-  const auto dir = std::filesystem::temp_directory_path() / ("dockhil_urdf_collision_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  static const testsupport::ProcessTempDir tmp("dockhil_urdf_collision_");
+  const auto dir = tmp.get();
   UrdfVariant v{(dir / (name + ".urdf")).string(), (dir / (name + ".yaml")).string()};
   std::ofstream(v.urdf) << urdf_text;
   std::string rig = readText(src + "validation.yaml");

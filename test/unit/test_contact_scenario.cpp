@@ -21,17 +21,15 @@
 #include "dockhil/validation/scenario_multibody.h"
 #include "dockhil/sim/plant_rig.h"
 #include "dockhil/validation/validation_run.h"
+#include "support/process_temp_dir.h"
 
 namespace dockhil::validation {
 namespace {
 
 const std::string kRig = std::string(DOCKHIL_SOURCE_DIR) + "/config/validation.yaml";
 
-std::string dir() {
-  const auto d = std::filesystem::temp_directory_path() / ("dockhil_test_scenario_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(d);
-  return d.string();
-}
+const testsupport::ProcessTempDir kTmp("dockhil_test_scenario_");
+std::string dir() { return kTmp.get().string(); }
 std::string write(const std::string& name, const std::string& text) {
   const std::string p = dir() + "/" + name;
   std::ofstream(p) << text;
