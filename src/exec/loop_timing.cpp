@@ -27,7 +27,7 @@ double DurationHistogram::upperEdgeUs(int bin) {
 }
 
 void DurationHistogram::record(double us) {
-  if (!(us >= 0.0)) us = 0.0;  // NaN or negative: count as 0
+  // NaN or negative: binOf counts it in bin 0, and it is never a maximum.
   ++bins_[static_cast<std::size_t>(binOf(us))];
   ++count_;
   if (us > max_us_) max_us_ = us;
