@@ -202,10 +202,13 @@ TEST(CommandWire, AnotherFingerprintIsRefused) {
     EXPECT_EQ(decode(b).reject, CommandReject::kBadFingerprint) << "bit " << bit;
   }
   // A real message of another type on the command channel.
-  dockhil_lcm::event_t e;
+  // Value-initialised: lcm-gen's structs leave numbers uninitialised, and encode() reads
+  // values[0..n) for whatever n held (a segfault at -O1; -O3 happened to leave 0 there).
+  dockhil_lcm::event_t e{};
   e.code = "x";
   e.text = "y";
   e.state = "z";
+  e.n = 0;
   Bytes b(static_cast<std::size_t>(e.getEncodedSize()));
   ASSERT_GT(e.encode(b.data(), 0, static_cast<int>(b.size())), 0);
   const CommandDecodeStatus s = decode(b);
