@@ -2,9 +2,11 @@
 # The test command: installs dependencies, builds with warnings as errors, runs every test suite:
 # first everything but the label vcan on the host, then the libFuzzer harnesses (the `fuzz`
 # preset: clang, ASan/UBSan, each harness bounded by a run count; docs/fuzzing.md), then the
-# vcan-labelled tests with real SocketCAN vcan0..vcan5 (natively, or in a QEMU guest when this
-# kernel has no SocketCAN; see docs/vcan.md). They run one after another: the vcan tests share the
-# buses. Exit status non-zero when anything failed; every part always runs.
+# vcan-labelled tests with real SocketCAN vcan0..vcan5 (natively, or in QEMU guests when this
+# kernel has no SocketCAN; see docs/vcan.md). The suites run one after another; the vcan tests
+# share the buses, so they run one at a time in a kernel (tools/vcan-tests.sh: two guests, each
+# its own kernel, split the suite between them). Exit status non-zero when anything failed; every
+# part always runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh
@@ -22,9 +24,8 @@ else
   echo "test.sh: the fuzz build failed" >&2
   rc=1
 fi
-echo "test.sh: vcan-labelled tests (tools/with-vcan.sh)"
-bash tools/with-vcan.sh --ifaces vcan0,vcan1,vcan2,vcan3,vcan4,vcan5 -- \
-  ctest --test-dir build/ci -L vcan --output-on-failure --no-tests=error || rc=1
+echo "test.sh: vcan-labelled tests (tools/vcan-tests.sh: tools/with-vcan.sh, two QEMU guests at once where the kernel has no SocketCAN)"
+bash tools/vcan-tests.sh build/ci || rc=1
 if [ "$rc" -ne 0 ]; then
   if [ -s "$failures" ]; then
     echo "test.sh: what failed on the host and in the fuzz harnesses (tools/ctest_failures.py):" >&2

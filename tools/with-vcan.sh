@@ -9,6 +9,8 @@
 #   --timeout SEC   kill COMMAND (in QEMU mode: the whole guest, boot included) after SEC
 #                   seconds; 0 = never (default 1800)
 #   --mode MODE     auto (default): native if possible, else QEMU; native or qemu: force one
+#   --print-mode    run nothing: print the mode a run would use (native or qemu) and exit 0
+#                   (natively it creates the interfaces to find out, and removes them again)
 #
 # Natively, when the host kernel has SocketCAN (ip link add ... type vcan works, or the
 # interfaces already exist): the interfaces are brought up, COMMAND runs, and the interfaces this
@@ -57,6 +59,7 @@ IFACES_CSV="vcan0,vcan1,vcan2,vcan3,vcan4,vcan5"   # the six buses of config/val
 TIMEOUT=1800
 FD_MTU=0
 MODE="${DOCKHIL_VCAN_MODE:-auto}"
+PRINT_MODE=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --ifaces)    [ $# -ge 2 ] || die "--ifaces needs a value"; IFACES_CSV=$2; shift 2 ;;
@@ -66,13 +69,14 @@ while [ $# -gt 0 ]; do
     --timeout=*) TIMEOUT=${1#*=}; shift ;;
     --mode)      [ $# -ge 2 ] || die "--mode needs a value"; MODE=$2; shift 2 ;;
     --mode=*)    MODE=${1#*=}; shift ;;
+    --print-mode) PRINT_MODE=1; shift ;;
     -h|--help)   usage; exit 0 ;;
     --)          shift; break ;;
     -*)          die "unknown option $1 (try --help)" ;;
     *)           break ;;
   esac
 done
-[ $# -gt 0 ] || die "no command given (usage: $0 [--ifaces a,b] [--timeout SEC] -- COMMAND [ARGS...])"
+[ $# -gt 0 ] || [ "$PRINT_MODE" = 1 ] || die "no command given (usage: $0 [--ifaces a,b] [--timeout SEC] -- COMMAND [ARGS...])"
 [[ "$TIMEOUT" =~ ^[0-9]+$ ]] || die "--timeout must be a whole number of seconds (0 = none)"
 case "$MODE" in auto|native|qemu) ;; *) die "--mode must be auto, native or qemu" ;; esac
 
@@ -140,6 +144,11 @@ run_native() {
   exit "$rc"
 }
 
+if [ "$PRINT_MODE" = 1 ]; then
+  if [ "$MODE" != qemu ] && native_setup; then native_cleanup; echo native; exit 0; fi
+  [ "$MODE" = native ] && { warn "native vcan requested but 'ip link add ... type vcan' failed"; exit 125; }
+  echo qemu; exit 0
+fi
 if [ "$MODE" != qemu ]; then
   if native_setup; then run_native "$@"; fi
   [ "$MODE" = native ] && { warn "native vcan requested but 'ip link add ... type vcan' failed"; exit 125; }

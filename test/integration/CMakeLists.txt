@@ -39,6 +39,10 @@ set_tests_properties(dbc_ft_profiles PROPERTIES LABELS "integration")
 add_test(NAME vcan_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan_smoke.sh
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(vcan_smoke PROPERTIES LABELS "vcan" SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+# tools/vcan-tests.sh's two groups hold every vcan test once; its and with-vcan.sh's CLI errors.
+add_test(NAME vcan_groups COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan_groups.sh ${PROJECT_BINARY_DIR}
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(vcan_groups PROPERTIES LABELS "integration" TIMEOUT 120)
 # ---- end of CAN tooling ------------------------------------------------------------------------
 
 # lcm-spy on this OS: the launcher finds the jars and Java loads lcm.spy.Spy with the types.
