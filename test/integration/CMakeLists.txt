@@ -92,6 +92,10 @@ set_tests_properties(plot_log PROPERTIES LABELS "integration")
 # it): flat memory, no fault, no lost sample or message.
 dockhil_add_test(NAME test_soak SOURCES test_soak.cpp
                  LIBS dockhil::exec dockhil::hil dockhil::vrig dockhil::telemetry dockhil::validation LABELS integration)
+# The longest host test (~100 s): a fresh build tree has no CTestCostData.txt, and without a cost
+# ctest -j2 started it 56th of 59, so the host suite lasted as long as the soak plus what ran
+# before it (147 s in CI); started first it runs beside the others.
+set_tests_properties(test_soak PROPERTIES COST 1000)
 
 # The command wire format and MAC against lcm-gen's Python types and Python's hmac module
 # (test_command_wire.py through command_wire_tool): interoperability with code that is not ours.
