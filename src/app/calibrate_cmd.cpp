@@ -155,6 +155,7 @@ int runJoint(const std::string& config, const std::vector<std::string>& override
     std::printf("  the step kept: every case's remaining error is below the standard error of its mean of %d runs; more "
                 "--repeats resolve smaller errors\n",
                 o.repeats);
+  std::printf("  stopped: %s\n", validation::jointStopText(res).c_str());
   std::printf("  %s: transport delay %.4f ms, S(s) %.4f Hz, zeta %.5f, kp %.5f (worst case at %.2f x its target%s)\n",
               res.converged        ? "targets met"
               : res.noise_limited ? "targets NOT met by the means, within their standard errors (best kept)"

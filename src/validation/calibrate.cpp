@@ -593,13 +593,18 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       }
       return se;
     };
+    res.stop = JointStop::kIterationLimit;
     for (int it = 1; it <= o.max_iterations && cur.worst > 1.0; ++it) {
+      res.iterations = it;
       if (extend) {  // the present point's standard errors from the pool as it stands
         applyPooled(cur, cur_pt);
         res.steps.back() = cur;
         r_raw = raw(cur, cost_unused);
       }
-      if (noisy && held(cur)) break;  // what remains is below what the repeats resolve
+      if (noisy && held(cur)) {  // what remains is below what the repeats resolve
+        res.stop = JointStop::kNoiseHeld;
+        break;
+      }
       // With repeats the finite-difference steps are widened so that a column is a slope (see
       // kJointNoisyStepPerSe), each capped at a fraction of its parameter (jointDifferenceStep);
       // without, the noise-free steps.
@@ -635,7 +640,7 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       if (noisy) r = extend ? shrunkAt(cur) : shrunk(cur);  // the residuals shrunk by the standard errors as they stand now
       const Eigen::VectorXd g = J.transpose() * r;
       bool accepted = false;
-      for (int tries = 0; tries < 6 && !accepted; ++tries) {
+      for (int tries = 0; tries < kJointMaxTrials && !accepted; ++tries) {
         Eigen::MatrixXd M = A;
         for (int k = 0; k < n_par; ++k) M(k, k) += lambda * std::max(A(k, k), 1e-9);
         const Eigen::VectorXd step = M.ldlt().solve(-g);
@@ -726,10 +731,15 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
           lambda *= 4.0;
         }
       }
-      if (!accepted) break;  // no descent left
+      if (!accepted) {  // no descent left
+        res.stop = JointStop::kNoDescent;
+        break;
+      }
     }
+    if (cur.worst <= 1.0) res.stop = JointStop::kTargetsMet;
   } catch (const IdenticalRepeats& e) {
     res.error = e.what;
+    res.stop = JointStop::kError;
     return res;
   }
   res.converged = res.best.worst <= 1.0;
@@ -739,12 +749,31 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
   return res;
 }
 
+std::string jointStopText(const JointCalibrationResult& r) {
+  const std::string at = r.iterations == 0 ? "at the start" : "at iteration " + std::to_string(r.iterations);
+  switch (r.stop) {
+    case JointStop::kTargetsMet:
+      return "every case met both targets " + at;
+    case JointStop::kNoiseHeld:
+      return "every remaining error was below its standard error " + at;
+    case JointStop::kNoDescent:
+      return "no descent: all " + std::to_string(kJointMaxTrials) + " trial steps from the present step " + at +
+             " were refused (each cost more than the present step's, or a case faulted), the damping raised each time";
+    case JointStop::kIterationLimit:
+      return "the iteration limit: " + std::to_string(r.iterations) + " iterations made (dockhil calibrate --iterations)";
+    case JointStop::kError:
+      break;
+  }
+  return "an error: " + (r.error.empty() ? std::string("unknown") : r.error);
+}
+
 std::string jointCalibrationYaml(const JointCalibrationResult& r, const config::RigConfig& cfg,
                                  const std::vector<CalibrationCase>& cases, const std::string& base_config) {
   std::string text = "# The compensation as `dockhil calibrate` left it, jointly over " + std::to_string(cases.size()) +
                      " cases (" + std::to_string(r.steps.size()) + " accepted steps), " +
                      (r.converged ? "targets met" : "targets NOT met") + ":\n" +
-                     "# dockhil-calibrate: runs " + std::to_string(r.runs) + ", targets_met " + (r.converged ? "yes" : "no") + "\n";
+                     "# dockhil-calibrate: runs " + std::to_string(r.runs) + ", targets_met " + (r.converged ? "yes" : "no") + "\n" +
+                     "# The search stopped: " + jointStopText(r) + ".\n";
   const int n = r.best.cases.empty() ? 1 : r.best.cases.front().repeats;
   if (n > 1) {
     text += common::formatText("# Each case's evaluation the mean of %d runs (new sensor noise each), +- its standard error%s.\n", n,

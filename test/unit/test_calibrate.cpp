@@ -104,11 +104,34 @@ TEST(Calibrate, AJointFitOverTwoStiffnessesHoldsOnACaseItDidNotRun) {
   const int n_steps = static_cast<int>(r.steps.size());
   EXPECT_GE(r.runs, 2 * n_steps + 2 * 3 * (n_steps - 1));
 
+  // Why it stopped: the targets, at the last iteration; without repeats each iteration led to one
+  // accepted step (a refused iteration would have ended the search on no descent).
+  EXPECT_EQ(r.stop, JointStop::kTargetsMet);
+  ASSERT_GE(r.iterations, 2);
+  EXPECT_EQ(r.iterations, n_steps - 1);
+  EXPECT_EQ(jointStopText(r), "every case met both targets at iteration " + std::to_string(r.iterations));
+  {  // The same search cut one iteration short: the same path, then the limit, and it says so.
+    CalibrateOptions cut = o;
+    cut.max_iterations = r.iterations - 1;
+    const JointCalibrationResult c = calibrateJoint(cases, cut);
+    ASSERT_TRUE(c.error.empty()) << c.error;
+    EXPECT_FALSE(c.converged);
+    EXPECT_EQ(c.stop, JointStop::kIterationLimit);
+    EXPECT_EQ(c.iterations, cut.max_iterations);
+    ASSERT_EQ(c.steps.size(), r.steps.size() - 1);
+    for (std::size_t i = 0; i < c.steps.size(); ++i) EXPECT_EQ(c.steps[i].cost, r.steps[i].cost) << i;
+    EXPECT_NE(jointCalibrationYaml(c, c0, cases, ref)
+                  .find("\n# The search stopped: the iteration limit: " + std::to_string(cut.max_iterations) +
+                        " iterations made (dockhil calibrate --iterations).\n"),
+              std::string::npos);
+  }
+
   // The held-out case, with the calibrated file.
   const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_calibrate";
   std::filesystem::create_directories(dir);
   const std::string path = (dir / "joint.yaml").string();
   const std::string yaml = jointCalibrationYaml(r, c0, cases, ref);
+  EXPECT_NE(yaml.find("\n# The search stopped: every case met both targets at iteration "), std::string::npos) << yaml;
   std::ofstream(path) << yaml;
   // The machine-readable line tools read (tools/campaign.py's calibration_runs).
   EXPECT_NE(yaml.find("\n# dockhil-calibrate: runs " + std::to_string(r.runs) + ", targets_met yes\n"), std::string::npos) << yaml;
@@ -122,6 +145,46 @@ TEST(Calibrate, AJointFitOverTwoStiffnessesHoldsOnACaseItDidNotRun) {
   ASSERT_TRUE(v.metrics.ok) << v.failure;
   EXPECT_LE(v.metrics.rebound_error, o.target_rebound_error);
   EXPECT_LE(v.metrics.frequency_error, o.target_frequency_error);
+}
+
+// A joint search that cannot go on says so: the realistic preset as identified (id.yaml's S(s),
+// delay and lost motion, written here), jointly over the start, 150 kg and 5e4 N/m with half
+// targets. Measured: three accepted steps, then every trial from the third refused (worst case
+// 2.3 x its target). The stop must be "no descent": the last iteration made kJointMaxTrials
+// trials and accepted none, so the accepted steps are one fewer than the iterations, and no
+// step written is worse than the start.
+TEST(Calibrate, AJointSearchWithoutDescentSaysSoAndKeepsTheBestStep) {
+  const std::string ref = std::string(DOCKHIL_SOURCE_DIR) + "/config/presets/realistic.yaml";
+  const auto dir = std::filesystem::temp_directory_path() / "dockhil_test_calibrate";
+  std::filesystem::create_directories(dir);
+  const std::string id = (dir / "id_no_descent.yaml").string();
+  std::ofstream(id) << "include: " << ref << "\ncompensation:\n"
+                    << "  platform: {natural_frequency_hz: 13.703554, damping_ratio: 0.694491, delay_s: 0.0026854}\n"
+                    << "  measured_force_noise_N: 0.0331463\n"
+                    << "  lost_motion:\n"
+                    << "    half_width_m: [1.2071e-05, 1.0992e-05, 1.1672e-05, 1.1138e-05, 1.1899e-05, 1.1349e-05]\n";
+  auto load = [&](std::vector<std::string> extra) { return loadWithPlatform(id, extra); };
+  const auto [c0, geo] = load({});
+  const auto c1 = load({"spacecraft.passive.mass_kg=150"}).first;
+  const auto c2 = load({"contact.stiffness_N_per_m=5e4"}).first;
+  const model::StewartKinematics kin(geo);
+  CalibrateOptions o;
+  o.target_rebound_error = 0.0005;
+  o.target_frequency_error = 0.001;
+  const std::vector<CalibrationCase> cases{{"start", &c0, &kin}, {"150 kg", &c1, &kin}, {"5e4", &c2, &kin}};
+  const JointCalibrationResult r = calibrateJoint(cases, o);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  ASSERT_FALSE(r.converged);
+  ASSERT_EQ(r.stop, JointStop::kNoDescent) << jointStopText(r);
+  EXPECT_LT(r.iterations, o.max_iterations);
+  EXPECT_EQ(static_cast<int>(r.steps.size()) - 1, r.iterations - 1);  // the last iteration accepted nothing
+  EXPECT_GE(r.refused_trials, kJointMaxTrials);
+  EXPECT_EQ(jointStopText(r), "no descent: all 6 trial steps from the present step at iteration " +
+                                  std::to_string(r.iterations) +
+                                  " were refused (each cost more than the present step's, or a case faulted), the "
+                                  "damping raised each time");
+  for (const JointStep& s : r.steps) EXPECT_LE(r.best.worst, s.worst);
+  EXPECT_LT(r.best.cost, r.steps.front().cost);
 }
 
 // The realistic flow on a noisy F/T sensor (issue 9, "metrics that survive noise"): the realistic

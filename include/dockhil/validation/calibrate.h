@@ -179,8 +179,21 @@ struct JointStep {
   double cost = 0.0;   ///< sum over the cases of ((R - 1)/target_er)^2 + ((wnc/wn - 1)/target_ef)^2 (of the means as measured)
 };
 
+/// Why calibrateJoint's search ended (JointCalibrationResult::stop).
+enum class JointStop {
+  kTargetsMet,      ///< the present step meets every case's targets
+  kNoiseHeld,       ///< with repeats: what remains is below the standard errors (noise_limited)
+  kNoDescent,       ///< every trial step from the present one refused (kJointMaxTrials, damping raised each time)
+  kIterationLimit,  ///< options.max_iterations iterations made
+  kError,           ///< error is set
+};
+/// The trial steps calibrateJoint makes from one point before it stops on no descent.
+inline constexpr int kJointMaxTrials = 6;
+
 struct JointCalibrationResult {
   bool converged = false;  ///< every case within both targets
+  JointStop stop = JointStop::kError;  ///< why the search ended
+  int iterations = 0;                  ///< iterations begun (each: a Jacobian, then trial steps)
   /// With repeats: the step written (best) misses each target, in every case, by no more than
   /// that case's standard error, every case's spread pooled over at least kMinNoiseStopDof
   /// degrees of freedom: what remains is below what the repeats resolve. (The search stops once
@@ -297,7 +310,12 @@ inline constexpr double kJointNoisyLambdaMin = 1.0;
                                                     const CalibrateOptions& options,
                                                     const std::function<void(const JointStep&)>& report = {});
 
-/// The jointly calibrated compensation as a configuration file including `base_config`.
+/// Why the search of `result` ended, in a sentence (the CLI's "stopped:" line and the file's
+/// header): targets met, noise held, no descent, the iteration limit or the error.
+[[nodiscard]] std::string jointStopText(const JointCalibrationResult& result);
+
+/// The jointly calibrated compensation as a configuration file including `base_config`; its
+/// header says why the search stopped (jointStopText).
 [[nodiscard]] std::string jointCalibrationYaml(const JointCalibrationResult& result, const config::RigConfig& cfg,
                                                const std::vector<CalibrationCase>& cases,
                                                const std::string& base_config);
