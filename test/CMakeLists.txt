@@ -1,6 +1,8 @@
 # Test code compiles at -O1 in the optimised builds. The libraries under test keep the build type's
 # flags (-O3 in Release: what ships, and what the tests exercise); only the test translation units
-# (gtest's macros, reference solutions, fixtures) drop to -O1, which about halves their compile
+# (gtest's macros, reference solutions, fixtures, and the header-only and inline code they
+# instantiate, e.g. Eigen's, whose copy the linker may take from them) drop to -O1, which about
+# halves their compile
 # time (test_contact_scenario.cpp: 38.7 s at -O3, 22.7 s at -O1; test code was half of CI's
 # build). GCC and clang take the last -O, which comes after the build type's.
 option(DOCKHIL_TESTS_FAST_BUILD "Compile test code at -O1 in Release and RelWithDebInfo builds" ON)

@@ -18,11 +18,11 @@
 # keeps its own Testing/Temporary/LastTest.log. The groups' output lines carry a "[vcan-N]"
 # prefix. Exit status: 0 when every group passed, else the first failing group's status.
 set -uo pipefail
-cd "$(dirname "$0")/.."
 list=0
 if [ "${1:-}" = --list ]; then list=1; shift; fi
 [ $# -eq 1 ] || { echo "usage: $0 [--list] BUILD_DIR" >&2; exit 2; }
-build=$(cd "$1" && pwd -P) || { echo "vcan-tests: no build directory $1" >&2; exit 2; }
+build=$(cd "$1" && pwd -P) || { echo "vcan-tests: no build directory $1" >&2; exit 2; }   # from the caller's directory
+cd "$(dirname "$0")/.." || exit 2
 [ -f "$build/test/CTestTestfile.cmake" ] || {
   echo "vcan-tests: $build/test/CTestTestfile.cmake missing (configure $1 with tests on)" >&2; exit 2; }
 
@@ -37,8 +37,8 @@ names() {   # the vcan tests of BUILD_DIR that ctest selects with "$@"
   ctest --test-dir "$build" -N -L vcan "$@" | sed -n 's/^ *Test *#[0-9]*: //p'
 }
 if [ "$list" = 1 ]; then
-  names -R "$GROUP1" | sed 's/^/1 /'
-  names -E "$GROUP1" | sed 's/^/2 /'
+  names -R "$GROUP1" | sed 's/^/1 /' || exit 2
+  names -E "$GROUP1" | sed 's/^/2 /' || exit 2
   exit 0
 fi
 
@@ -62,7 +62,12 @@ if [ "$mode" = native ] || [ "$guests" = 1 ]; then
 fi
 
 echo "vcan-tests: two QEMU guests at once: group 1 ${GROUP1}, group 2 every other vcan test"
+# Each group in its own process group (job control), so that an interrupt stops both guests:
+# background jobs of a script otherwise start with SIGINT ignored, and with-vcan.sh could not
+# clean up (its EXIT trap stops QEMU).
+set -m
 pids=()
+trap 'for p in "${pids[@]}"; do kill -TERM -- "-$p" 2>/dev/null; done; wait; exit 130' INT TERM
 for n in 1 2; do
   if [ "$n" = 1 ]; then sel=(-R "$GROUP1"); else sel=(-E "$GROUP1"); fi
   ( run_group "$n" "${sel[@]}" 2>&1 | sed -u "s/^/[vcan-$n] /"; exit "${PIPESTATUS[0]}" ) &

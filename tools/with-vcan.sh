@@ -10,7 +10,8 @@
 #                   seconds; 0 = never (default 1800)
 #   --mode MODE     auto (default): native if possible, else QEMU; native or qemu: force one
 #   --print-mode    run nothing: print the mode a run would use (native or qemu) and exit 0
-#                   (natively it creates the interfaces to find out, and removes them again)
+#                   (natively it creates the interfaces it lacks to find out, and removes those
+#                   again; ones that existed but were down are left up)
 #
 # Natively, when the host kernel has SocketCAN (ip link add ... type vcan works, or the
 # interfaces already exist): the interfaces are brought up, COMMAND runs, and the interfaces this

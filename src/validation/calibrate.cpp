@@ -599,6 +599,7 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       if (extend) {  // the present point's standard errors from the pool as it stands
         applyPooled(cur, cur_pt);
         res.steps.back() = cur;
+        reselectBest();
         r_raw = raw(cur, cost_unused);
       }
       if (noisy && held(cur)) {  // what remains is below what the repeats resolve
@@ -636,6 +637,7 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
       if (extend) {  // the Jacobian's runs are in the pool now too
         applyPooled(cur, cur_pt);
         res.steps.back() = cur;
+        reselectBest();
       }
       if (noisy) r = extend ? shrunkAt(cur) : shrunk(cur);  // the residuals shrunk by the standard errors as they stand now
       const Eigen::VectorXd g = J.transpose() * r;
@@ -736,13 +738,13 @@ JointCalibrationResult calibrateJoint(const std::vector<CalibrationCase>& cases,
         break;
       }
     }
-    if (cur.worst <= 1.0) res.stop = JointStop::kTargetsMet;
   } catch (const IdenticalRepeats& e) {
     res.error = e.what;
     res.stop = JointStop::kError;
     return res;
   }
   res.converged = res.best.worst <= 1.0;
+  if (res.converged) res.stop = JointStop::kTargetsMet;  // the step written, as converged says
   // Of the step written (the best), not of the last one: the two differ when the search ended on
   // its iteration limit or on no descent after a better step.
   res.noise_limited = noisy && !res.converged && held(res.best);
@@ -755,10 +757,10 @@ std::string jointStopText(const JointCalibrationResult& r) {
     case JointStop::kTargetsMet:
       return "every case met both targets " + at;
     case JointStop::kNoiseHeld:
-      return "every remaining error was below its standard error " + at;
+      return "each of the present step's remaining errors was below its standard error " + at;
     case JointStop::kNoDescent:
       return "no descent: all " + std::to_string(kJointMaxTrials) + " trial steps from the present step " + at +
-             " were refused (each cost more than the present step's, or a case faulted), the damping raised each time";
+             " were refused (none lowered the cost by enough, or a case faulted), the damping raised each time";
     case JointStop::kIterationLimit:
       return "the iteration limit: " + std::to_string(r.iterations) + " iterations made (dockhil calibrate --iterations)";
     case JointStop::kError:

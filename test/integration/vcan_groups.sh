@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # tools/vcan-tests.sh splits the vcan suite between two QEMU guests: every vcan test of the build
 # tree (as ctest itself lists the label) runs in exactly one group, group 1 is the balanced list
-# the script documents, and bad arguments are refused. tools/with-vcan.sh --print-mode names the
-# mode a run would take. Runs nothing in a guest.
+# the script documents, and bad arguments are refused; tools/with-vcan.sh --mode qemu
+# --print-mode names the mode and a bad --mode is refused. Runs nothing in a guest.
 #   vcan_groups.sh BUILD_DIR
 set -u
 build=$1
@@ -36,8 +36,8 @@ out=$(DOCKHIL_VCAN_GUESTS=3 bash tools/vcan-tests.sh "$build" 2>&1); rc=$?
 
 out=$(bash tools/with-vcan.sh --mode qemu --print-mode 2>&1); rc=$?
 [ "$rc" -eq 0 ] && [ "$out" = qemu ] || fail "--mode qemu --print-mode: $rc, '$out'"
-out=$(bash tools/with-vcan.sh --print-mode 2>/dev/null); rc=$?
-[ "$rc" -eq 0 ] && { [ "$out" = qemu ] || [ "$out" = native ]; } || fail "--print-mode: $rc, '$out'"
+# (Not the auto probe: natively it would create vcan0..vcan5 for a moment while the host suite
+# runs, and daemon_cli_errors expects vcan0 to be missing.)
 out=$(bash tools/with-vcan.sh --mode sideways --print-mode 2>&1); rc=$?
 [ "$rc" -eq 2 ] && grep -q "mode must be auto, native or qemu" <<<"$out" || fail "--mode sideways: $rc, $out"
 

@@ -181,7 +181,7 @@ TEST(Calibrate, AJointSearchWithoutDescentSaysSoAndKeepsTheBestStep) {
   EXPECT_GE(r.refused_trials, kJointMaxTrials);
   EXPECT_EQ(jointStopText(r), "no descent: all 6 trial steps from the present step at iteration " +
                                   std::to_string(r.iterations) +
-                                  " were refused (each cost more than the present step's, or a case faulted), the "
+                                  " were refused (none lowered the cost by enough, or a case faulted), the "
                                   "damping raised each time");
   for (const JointStep& s : r.steps) EXPECT_LE(r.best.worst, s.worst);
   EXPECT_LT(r.best.cost, r.steps.front().cost);
@@ -990,6 +990,8 @@ TEST(Calibrate, IdenticalRepeatsOnANoisyConfigurationAreAnError) {
     if (noisy) {
       EXPECT_NE(joint.error.find("bit-identical"), std::string::npos) << joint.error;
       EXPECT_NE(joint.error.find("--session-seeds"), std::string::npos) << joint.error;
+      EXPECT_EQ(joint.stop, JointStop::kError);
+      EXPECT_EQ(jointStopText(joint), "an error: " + joint.error);
       EXPECT_EQ(runs, 6u);  // the first evaluation, both cases
     } else {
       EXPECT_TRUE(joint.error.empty()) << joint.error;
@@ -1100,8 +1102,11 @@ TEST(Calibrate, TheNoiseLimitedStopNeedsExactlyTheMinimumDegreesOfFreedom) {
     const std::size_t start_runs = 2u * static_cast<std::size_t>(n_rep);
     if (n_rep == 9) {
       EXPECT_TRUE(res.noise_limited);
+      EXPECT_EQ(res.stop, JointStop::kNoiseHeld);
+      EXPECT_EQ(res.iterations, 1);
       EXPECT_EQ(k, start_runs) << "8 degrees of freedom at the first iteration's start did not stop the search";
     } else {
+      EXPECT_EQ(res.stop, JointStop::kIterationLimit);  // one iteration, not held at its start
       EXPECT_GT(k, start_runs) << "7 degrees of freedom stopped the search";
     }
   }

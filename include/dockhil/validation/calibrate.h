@@ -284,7 +284,9 @@ inline constexpr double kJointNoisyLambdaMin = 1.0;
 /// options.tune_transition the lost-motion stage's transition_s too (docs/identification.md,
 /// "Stiff contacts"). Each
 /// case's compensation starts from its own configuration's; the parameters are set the same in
-/// all. Stops when every case meets both targets or after `options.max_iterations` LM steps.
+/// all. Stops when every case meets both targets, after `options.max_iterations` LM steps, when
+/// kJointMaxTrials trial steps from the present one are all refused (no descent), or with repeats
+/// when what remains is below the standard errors; JointCalibrationResult::stop says which.
 /// With options.repeats N > 1 (a noisy sensor) each case's R and wnc/wn are the means of N runs
 /// with their standard errors (the runs' spread pooled per case over the search's evaluations,
 /// as the single-case search pools it), and
