@@ -2,9 +2,8 @@
 # flags (-O3 in Release: what ships, and what the tests exercise); only the test translation units
 # (gtest's macros, reference solutions, fixtures, and the header-only and inline code they
 # instantiate, e.g. Eigen's, whose copy the linker may take from them) drop to -O1, which about
-# halves their compile
-# time (test_contact_scenario.cpp: 38.7 s at -O3, 22.7 s at -O1; test code was half of CI's
-# build). GCC and clang take the last -O, which comes after the build type's.
+# halves their compile time (test_contact_scenario.cpp: 38.7 s at -O3, 22.7 s at -O1; test code
+# was half of CI's build). GCC and clang take the last -O, which comes after the build type's.
 option(DOCKHIL_TESTS_FAST_BUILD "Compile test code at -O1 in Release and RelWithDebInfo builds" ON)
 if(DOCKHIL_TESTS_FAST_BUILD)
   add_compile_options("$<$<CONFIG:Release,RelWithDebInfo>:-O1>")

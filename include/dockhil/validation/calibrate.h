@@ -181,7 +181,7 @@ struct JointStep {
 
 /// Why calibrateJoint's search ended (JointCalibrationResult::stop).
 enum class JointStop {
-  kTargetsMet,      ///< the present step meets every case's targets
+  kTargetsMet,      ///< the step written (best) meets every case's targets: converged
   kNoiseHeld,       ///< with repeats: what remains is below the standard errors (noise_limited)
   kNoDescent,       ///< every trial step from the present one refused (kJointMaxTrials, damping raised each time)
   kIterationLimit,  ///< options.max_iterations iterations made
